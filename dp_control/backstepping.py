@@ -1,0 +1,98 @@
+"""Backstepping DP law of eq (12)-(15) with the disturbance estimate from the observer.
+
+z1 = eta - eta_d (heading wrapped), phi = -R^T(psi) K1 z1 (eq 13), z2 = nu - phi,
+tau = -K2 z2 + D nu - d_hat + M phi_dot (eq 15, the generalized force B tau_c).
+phi_dot is analytic: d/dt R^T = r S^T R^T, z1_dot = R nu - eta_d_dot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dp_hil.frames import S_YAW, FloatArray, pose_error, rotation
+from dp_hil.validation import (
+    matrix3,
+    min_eigenvalue,
+    require_diagonal,
+    require_min_eigenvalue,
+    require_positive_definite,
+)
+from dp_plant.vessel import VesselModel
+
+
+@dataclass(frozen=True, eq=False)
+class BacksteppingConfig:
+    """Gains K1 (positive definite diagonal) and K2 (symmetric positive definite), 3x3 each.
+
+    Validated against the closed-loop bound of eq (18)-(19): K1 > I/2 and K2 > I.
+    """
+
+    K1: FloatArray = field(default_factory=lambda: np.diag([2.0, 2.0, 2.0]))
+    K2: FloatArray = field(default_factory=lambda: np.diag([7.0, 7.0, 7.0]))
+    model: VesselModel = field(default_factory=VesselModel)
+
+    def __post_init__(self) -> None:
+        k1 = matrix3("K1", self.K1)
+        k2 = matrix3("K2", self.K2)
+        require_diagonal("K1", k1)
+        require_positive_definite("K1", k1)
+        require_positive_definite("K2", k2)
+        require_min_eigenvalue("K1", k1, 0.5, "the closed-loop condition K1 > I/2 of eq 18-19")
+        require_min_eigenvalue("K2", k2, 1.0, "the closed-loop condition K2 > I of eq 18-19")
+        object.__setattr__(self, "K1", k1)
+        object.__setattr__(self, "K2", k2)
+
+
+def virtual_control(K1: FloatArray, eta: ArrayLike, eta_d: ArrayLike) -> FloatArray:
+    """Virtual control, eq (13): phi = -R(psi)^T K1 z1. Body frame, shape (3,)."""
+    e = np.asarray(eta, float)
+    return np.asarray(-rotation(float(e[2])).T @ K1 @ pose_error(e, eta_d))
+
+
+def virtual_control_rate(
+    K1: FloatArray,
+    eta: ArrayLike,
+    nu: ArrayLike,
+    eta_d: ArrayLike,
+    eta_d_dot: ArrayLike = (0.0, 0.0, 0.0),
+) -> FloatArray:
+    """phi_dot = -(r S^T R^T) K1 z1 - R^T K1 (R nu - eta_d_dot). Body frame, shape (3,)."""
+    e = np.asarray(eta, float)
+    n = np.asarray(nu, float)
+    r_t = rotation(float(e[2])).T
+    z1 = pose_error(e, eta_d)
+    z1_dot = r_t.T @ n - np.asarray(eta_d_dot, float)
+    return np.asarray(-float(n[2]) * (S_YAW.T @ r_t) @ K1 @ z1 - r_t @ K1 @ z1_dot)
+
+
+def control_law(
+    cfg: BacksteppingConfig,
+    eta: ArrayLike,
+    nu: ArrayLike,
+    d_hat: ArrayLike,
+    eta_d: ArrayLike,
+    eta_d_dot: ArrayLike = (0.0, 0.0, 0.0),
+) -> FloatArray:
+    """Eq (15) without B^-1: the generalized force demand tau [N, N, N m], shape (3,).
+
+    Allocation to thrusters (B^-1, limits) is the allocator's job.
+    """
+    n = np.asarray(nu, float)
+    phi = virtual_control(cfg.K1, eta, eta_d)
+    phi_dot = virtual_control_rate(cfg.K1, eta, n, eta_d, eta_d_dot)
+    z2 = n - phi
+    m, d = cfg.model.M, cfg.model.D
+    return np.asarray(-cfg.K2 @ z2 + d @ n - np.asarray(d_hat, float) + m @ phi_dot)
+
+
+def convergence_rate(K0: FloatArray, cfg: BacksteppingConfig) -> float:
+    """mu of eq (19): min(lambda_min(K1 - I/2), lambda_min((K2 - I) M^-1), lambda_min(K0 - I)).
+
+    V decays like exp(-2 mu t) to its ultimate bound (eq 20).
+    """
+    eye = np.eye(3)
+    k2_term = np.linalg.eigvals((cfg.K2 - eye) @ cfg.model.M_inv).real.min()
+    return float(min(min_eigenvalue(cfg.K1 - 0.5 * eye), k2_term, min_eigenvalue(K0 - eye)))

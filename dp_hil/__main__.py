@@ -1,0 +1,7 @@
+"""`python -m dp_hil` = `dp-hil`."""
+
+import sys
+
+from dp_hil.cli import main
+
+sys.exit(main())

@@ -1,0 +1,65 @@
+"""The reference closed loop: the four cores wired in one process, no ROS.
+
+Per sample k, in the order the node graph does it:
+  observer   d_hat_k = estimate(q_k, nu_k)                       (eq 7)
+  controller tau_k = control_law(eta_k, nu_k, d_hat_k, eta_d)     (eq 12-15)
+  allocator  u_k = allocate(tau_k)                                (B^-1, limits)
+  plant      u_applied = sat(u_k), tau_applied = B u_applied       (eq 22, 4), integrate to k+1
+  observer   q_k+1 = propagate(q_k, nu_k, nu_k+1, tau_applied)     (eq 24; = eq 8 unsaturated)
+The graph in lockstep mode must reproduce this sample for sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dp_allocation.allocation import allocate
+from dp_control.backstepping import control_law
+from dp_hil.scenario import Scenario
+from dp_hil.trajectory import Trajectory
+from dp_observer import observer
+from dp_plant.plant import initial_state, plant_step
+
+
+def simulate(scn: Scenario) -> Trajectory:
+    """Run the scenario for scn.steps samples; returns states 0..N and controls 0..N-1."""
+    n_steps, dt = scn.steps, scn.dt
+    n_thr = len(scn.plant.thrusters)
+    t = np.arange(n_steps + 1, dtype=float) * dt
+    eta = np.zeros((n_steps + 1, 3))
+    nu = np.zeros((n_steps + 1, 3))
+    d_hat = np.zeros((n_steps + 1, 3))
+    tau_cmd = np.zeros((n_steps, 3))
+    u_cmd = np.zeros((n_steps, n_thr))
+    u_applied = np.zeros((n_steps, n_thr))
+    tau_applied = np.zeros((n_steps, 3))
+    d_true = np.zeros((n_steps, 3))
+
+    state = initial_state(scn.eta0, scn.nu0)
+    obs = scn.observer
+    q = observer.initial_state(obs, state.nu) if obs is not None else None
+    for k in range(n_steps + 1):
+        eta[k], nu[k] = state.eta, state.nu
+        if obs is not None and q is not None:
+            d_hat[k] = observer.estimate(obs, q, state.nu)
+        if k == n_steps:
+            break
+        tau_cmd[k] = control_law(scn.controller, state.eta, state.nu, d_hat[k], scn.eta_d)
+        u_cmd[k] = allocate(scn.allocation, tau_cmd[k]).u
+        step = plant_step(scn.plant, state, u_cmd[k], float(t[k]), dt)
+        u_applied[k], tau_applied[k], d_true[k] = step.u_applied, step.tau_applied, step.d
+        if obs is not None and q is not None:
+            q = observer.propagate(obs, q, state.nu, step.state.nu, step.tau_applied, dt)
+        state = step.state
+    return Trajectory(
+        t,
+        eta,
+        nu,
+        d_hat,
+        tau_cmd,
+        u_cmd,
+        u_applied,
+        tau_applied,
+        d_true,
+        scn.plant.thruster_names,
+    )

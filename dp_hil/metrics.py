@@ -1,0 +1,73 @@
+"""Run metrics (the JSON of `dp-hil simulate` / `run` / `analyze`) from a Trajectory."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from dp_hil.frames import FloatArray
+from dp_hil.trajectory import Trajectory
+
+# Settling band of the issue tracker's acceptance: 5 cm and 1 degree.
+SETTLE_POSITION_M = 0.05
+SETTLE_HEADING_DEG = 1.0
+
+
+def errors(traj: Trajectory, eta_d: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Position error norm [m] and wrapped absolute heading error [deg], each (N+1,)."""
+    pos = np.hypot(traj.eta[:, 0] - eta_d[0], traj.eta[:, 1] - eta_d[1])
+    head = np.abs((traj.eta[:, 2] - eta_d[2] + math.pi) % (2.0 * math.pi) - math.pi)
+    return pos, np.degrees(head)
+
+
+def settling_time(t: FloatArray, inside: np.ndarray) -> float | None:
+    """Time of the last entry into the band; None when the run ends outside it."""
+    if inside.size == 0 or not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    return float(t[0] if outside.size == 0 else t[outside[-1] + 1])
+
+
+def compute_metrics(traj: Trajectory, eta_d: FloatArray) -> dict[str, Any]:
+    pos, head = errors(traj, eta_d)
+    inside = (pos < SETTLE_POSITION_M) & (head < SETTLE_HEADING_DEG)
+    dt = np.diff(traj.t)
+    u = traj.u_applied
+    return {
+        "final_position_error_m": float(pos[-1]),
+        "final_heading_error_deg": float(head[-1]),
+        "settling_time_s": settling_time(traj.t, inside),
+        "iae_position": float(np.sum(pos[:-1] * dt)),
+        "max_abs_thrust_N": {
+            name: float(np.max(np.abs(u[:, i]))) if len(u) else 0.0
+            for i, name in enumerate(traj.thruster_names)
+        },
+        "thrust_energy": float(np.sum(np.sum(np.abs(u) ** 1.5, axis=1) * dt)),
+        "dhat_final": [float(v) for v in traj.d_hat[-1]],
+        "d_true_final": [float(v) for v in traj.d_true[-1]] if len(traj.d_true) else None,
+        "max_position_error_m": float(pos.max()),
+        "duration_s": float(traj.t[-1] - traj.t[0]),
+        "samples": int(traj.t.size),
+    }
+
+
+def summary_lines(name: str, metrics: dict[str, Any]) -> list[str]:
+    """A short human summary of a metrics dict."""
+    settle = metrics["settling_time_s"]
+    dhat = metrics["dhat_final"]
+    d_true = metrics["d_true_final"] or [float("nan")] * 3
+    return [
+        f"scenario {name}: {metrics['duration_s']:.2f} s, {metrics['samples']} samples",
+        f"  final error      {metrics['final_position_error_m']:.3e} m, "
+        f"{metrics['final_heading_error_deg']:.3e} deg",
+        "  settling (5 cm, 1 deg) "
+        + ("not settled" if settle is None else f"{settle:.2f} s")
+        + f", IAE {metrics['iae_position']:.3f} m s",
+        "  max |thrust|     "
+        + ", ".join(f"{k} {v:.2f} N" for k, v in metrics["max_abs_thrust_N"].items())
+        + f", energy {metrics['thrust_energy']:.2f}",
+        "  d_hat - d        "
+        + ", ".join(f"{a - b:+.2e}" for a, b in zip(dhat, d_true, strict=True)),
+    ]

@@ -1,0 +1,57 @@
+"""A run's samples as arrays: the common currency of the in-process loop, the graph and bags."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dp_hil.frames import FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Samples k = 0..N of a run (time from the first stamp).
+
+    t (N+1,) [s]; eta, nu, d_hat (N+1, 3) for every state sample; tau_cmd (N, 3) the controller's
+    demand; u_cmd, u_applied (N, n) thruster forces commanded and applied over [t_k, t_k+1];
+    tau_applied, d_true (N, 3) the applied generalized force and true disturbance over it.
+    """
+
+    t: FloatArray
+    eta: FloatArray
+    nu: FloatArray
+    d_hat: FloatArray
+    tau_cmd: FloatArray
+    u_cmd: FloatArray
+    u_applied: FloatArray
+    tau_applied: FloatArray
+    d_true: FloatArray
+    thruster_names: tuple[str, ...]
+
+    def save_npz(self, path: str) -> None:
+        np.savez(
+            path,
+            thruster_names=np.array(self.thruster_names),
+            **{
+                k: getattr(self, k)
+                for k in (
+                    "t",
+                    "eta",
+                    "nu",
+                    "d_hat",
+                    "tau_cmd",
+                    "u_cmd",
+                    "u_applied",
+                    "tau_applied",
+                    "d_true",
+                )
+            },
+        )
+
+    @staticmethod
+    def load_npz(path: str) -> Trajectory:
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files if k != "thruster_names"}
+            names = tuple(str(n) for n in z["thruster_names"])
+        return Trajectory(thruster_names=names, **arrays)

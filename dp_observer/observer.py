@@ -1,0 +1,104 @@
+"""Nonlinear disturbance observer of eq (7)-(8) / (24), discretized exactly.
+
+Continuous law: d_hat = q + K0 M nu (eq 7), q_dot = -K0 q - K0 (-D nu + tau + K0 M nu) (eq 8),
+where tau is the generalized thrust: B tau_c commanded (eq 8) or B tau_p applied (eq 24). Which
+one is the caller's choice; the saturated design feeds the applied force so d_hat estimates the
+environment and not the saturation deficit.
+
+Discretization (why this one): the q dynamics are linear, q_dot = -K0 (q + v) with
+v = (K0 M - D) nu + tau. Over one sample T the thrust is truly constant (the plant holds it),
+and nu is taken linear between its two samples nu_k, nu_k+1 (first-order hold; the observer has
+nu_k+1 before it must publish d_hat_k+1). That input is integrated exactly:
+    q_k+1 = Phi q_k - (I - Phi) v_k - (I - (I - Phi)(K0 T)^-1) (v_k+1 - v_k),  Phi = expm(-K0 T).
+K0 is symmetric positive definite, so Phi has eigenvalues exp(-lambda_i T) in (0, 1) and the two
+input gains have eigenvalues in [0, 1): stable for any sample time, unlike forward Euler, which
+diverges for T > 2 / lambda_max(K0). Holding nu constant instead (zero-order hold) would leave an
+O(T) error of about K0 M nu_dot T / 2 in d_hat; the first-order hold makes it O(T^2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dp_hil.frames import FloatArray
+from dp_hil.validation import matrix3, require_min_eigenvalue, require_positive_definite
+from dp_plant.vessel import VesselModel
+
+
+@dataclass(frozen=True, eq=False)
+class ObserverConfig:
+    """Observer gain K0 (symmetric positive definite, 3x3) and the nominal vessel model.
+
+    The observer converges for lambda_min(K0) > 1/2 (eq 11). The closed-loop bound of
+    eq (18)-(19) also needs K0 > I; set closed_loop_bound=False to use the observer alone
+    (e.g. re-estimating a recorded run with another gain).
+    """
+
+    K0: FloatArray = field(default_factory=lambda: np.diag([5.0, 5.0, 5.0]))
+    model: VesselModel = field(default_factory=VesselModel)
+    closed_loop_bound: bool = True
+    _eig: tuple[FloatArray, FloatArray] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        k0 = matrix3("K0", self.K0)
+        require_positive_definite("K0", k0)
+        require_min_eigenvalue("K0", k0, 0.5, "the observer condition of eq 11")
+        if self.closed_loop_bound:
+            require_min_eigenvalue("K0", k0, 1.0, "the closed-loop condition K0 > I of eq 18-19")
+        object.__setattr__(self, "K0", k0)
+        object.__setattr__(self, "_eig", np.linalg.eigh(k0))
+
+    def gains(self, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(Phi, I - Phi, I - (I - Phi)(K0 dt)^-1) of the exact update, via eigh of K0."""
+        lam, vec = self._eig
+        x = lam * dt
+        decay = np.exp(-x)
+        ramp = 1.0 - (-np.expm1(-x)) / x  # 1 - (1 - e^-x) / x, in [0, 1)
+
+        def fn(values: FloatArray) -> FloatArray:
+            return np.asarray((vec * values) @ vec.T)
+
+        return fn(decay), fn(-np.expm1(-x)), fn(ramp)
+
+
+@dataclass(frozen=True, eq=False)
+class ObserverState:
+    """Auxiliary vector q of eq (7)-(8), shape (3,), [N, N, N m]."""
+
+    q: FloatArray
+
+
+def initial_state(
+    cfg: ObserverConfig, nu0: ArrayLike, d_hat0: ArrayLike = (0.0, 0.0, 0.0)
+) -> ObserverState:
+    """q0 chosen so that the first estimate equals d_hat0 (zero: no prior knowledge)."""
+    return ObserverState(np.asarray(d_hat0, float) - cfg.K0 @ cfg.model.M @ np.asarray(nu0, float))
+
+
+def estimate(cfg: ObserverConfig, state: ObserverState, nu: ArrayLike) -> FloatArray:
+    """Eq (7): d_hat = q + K0 M nu. Body frame, shape (3,), [N, N, N m]."""
+    return np.asarray(state.q + cfg.K0 @ cfg.model.M @ np.asarray(nu, float))
+
+
+def propagate(
+    cfg: ObserverConfig,
+    state: ObserverState,
+    nu: ArrayLike,
+    nu_next: ArrayLike,
+    tau: ArrayLike,
+    dt: float,
+) -> ObserverState:
+    """Eq (8)/(24) from sample k to k+1 [s], exact for constant tau and linear nu (module doc).
+
+    nu, nu_next: body velocity at samples k and k+1, shape (3,). tau: generalized thrust acting
+    over the sample, shape (3,): commanded B tau_c for eq (8), applied B tau_p for eq (24).
+    """
+    k0m_minus_d = cfg.K0 @ cfg.model.M - cfg.model.D
+    t = np.asarray(tau, float)
+    v0 = k0m_minus_d @ np.asarray(nu, float) + t
+    v1 = k0m_minus_d @ np.asarray(nu_next, float) + t
+    phi, step_gain, ramp_gain = cfg.gains(dt)
+    return ObserverState(phi @ state.q - step_gain @ v0 - ramp_gain @ (v1 - v0))

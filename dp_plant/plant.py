@@ -1,0 +1,94 @@
+"""The simulated vessel as one pure step: saturate the command (eq 22), apply B (eq 4), integrate.
+
+This is what a real vessel replaces in a HIL rig: thruster command in, measured state out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dp_hil.frames import FloatArray
+from dp_hil.validation import vector
+from dp_plant.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
+from dp_plant.vessel import VesselModel, rk4_step
+
+
+@dataclass(frozen=True, eq=False)
+class PlantConfig:
+    """The true vessel: model, thrusters with their physical limits, constant disturbance d.
+
+    d: body-frame disturbance force [N, N, N m] of eq (2), constant (the paper's case).
+    substeps: RK4 sub-steps per sample period.
+    """
+
+    model: VesselModel = field(default_factory=VesselModel)
+    thrusters: tuple[Thruster, ...] = CS2_THRUSTERS
+    d: FloatArray = field(default_factory=lambda: np.zeros(3))
+    substeps: int = 4
+    B: FloatArray = field(init=False, repr=False)
+    limits: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.thrusters:
+            raise ValueError("thrusters: at least one thruster is required")
+        names = [t.name for t in self.thrusters]
+        if len(set(names)) != len(names):
+            raise ValueError(f"thrusters: names must be unique, got {names}")
+        object.__setattr__(self, "d", vector("disturbance d", self.d, 3))
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+        object.__setattr__(self, "B", thrust_matrix(self.thrusters))
+        object.__setattr__(self, "limits", thrust_limits(self.thrusters))
+
+    @property
+    def thruster_names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.thrusters)
+
+
+@dataclass(frozen=True, eq=False)
+class PlantState:
+    """eta [m, m, rad] in world_ned and nu [m/s, m/s, rad/s] in base_link_frd, each (3,)."""
+
+    eta: FloatArray
+    nu: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class PlantStep:
+    """Result of one sample period: the next state and what the thrusters really did."""
+
+    state: PlantState
+    u_applied: FloatArray  # per-thruster force after saturation [N], shape (n,)
+    tau_applied: FloatArray  # B u_applied, generalized force [N, N, N m], shape (3,)
+    d: FloatArray  # disturbance acting over the period, shape (3,)
+
+
+def initial_state(eta0: ArrayLike, nu0: ArrayLike = (0.0, 0.0, 0.0)) -> PlantState:
+    return PlantState(vector("initial eta", eta0, 3), vector("initial nu", nu0, 3))
+
+
+def disturbance(cfg: PlantConfig, t: float) -> FloatArray:
+    """d(t) in body frame; constant in this model."""
+    return cfg.d.copy()
+
+
+def plant_step(
+    cfg: PlantConfig, state: PlantState, u_command: ArrayLike, t: float, dt: float
+) -> PlantStep:
+    """Apply the zero-order-held thruster command over [t, t + dt] and integrate eq (1)-(2)."""
+    u = np.asarray(u_command, dtype=float)
+    if u.shape != cfg.limits.shape:
+        raise ValueError(
+            f"thruster command: expected {cfg.limits.size} forces {cfg.thruster_names}, "
+            f"got shape {u.shape}"
+        )
+    if not np.all(np.isfinite(u)):
+        raise ValueError(f"thruster command must be finite, got {u.tolist()}")
+    u_applied = saturate(u, cfg.limits)
+    tau_applied = cfg.B @ u_applied
+    d = disturbance(cfg, t)
+    eta, nu = rk4_step(state.eta, state.nu, tau_applied, d, cfg.model, dt, cfg.substeps)
+    return PlantStep(PlantState(eta, nu), u_applied, tau_applied, d)

@@ -1,0 +1,64 @@
+"""Controller core: eq (12)-(15), analytic phi_dot against a central finite difference."""
+
+import numpy as np
+import pytest
+
+from dp_control.backstepping import (
+    BacksteppingConfig,
+    control_law,
+    convergence_rate,
+    virtual_control,
+    virtual_control_rate,
+)
+from dp_hil.frames import rotation
+
+CASES = [
+    # eta, nu, eta_d, eta_d_dot
+    ([5.0, 5.0, 0.17], [0.3, -0.1, 0.05], [10.0, 10.0, 0.0], [0.0, 0.0, 0.0]),
+    ([-1.0, 2.0, 3.0], [0.0, 0.4, -0.3], [0.0, 0.0, -3.0], [0.1, -0.2, 0.05]),
+    ([0.0, 0.0, -2.5], [1.0, 0.0, 1.0], [3.0, -4.0, 2.9], [0.0, 0.3, 0.0]),
+]
+
+
+@pytest.mark.parametrize(("eta", "nu", "eta_d", "eta_d_dot"), CASES)
+def test_phi_dot_matches_central_difference(eta, nu, eta_d, eta_d_dot) -> None:
+    k1 = np.diag([2.0, 1.5, 3.0])
+    eta, nu, eta_d, eta_d_dot = map(np.asarray, (eta, nu, eta_d, eta_d_dot))
+    eta_dot = rotation(eta[2]) @ nu  # eq (1)
+    h = 1e-6
+
+    def phi_at(s: float) -> np.ndarray:
+        return virtual_control(k1, eta + s * eta_dot, eta_d + s * eta_d_dot)
+
+    fd = (phi_at(h) - phi_at(-h)) / (2 * h)
+    np.testing.assert_allclose(virtual_control_rate(k1, eta, nu, eta_d, eta_d_dot), fd, atol=1e-7)
+
+
+def test_virtual_control_is_minus_rt_k1_z1() -> None:
+    k1 = np.diag([2.0, 2.0, 2.0])
+    phi = virtual_control(k1, [1.0, 0.0, np.pi / 2], [0.0, 0.0, np.pi / 2])
+    # 1 m north of the setpoint while heading east: move to port (negative body y).
+    np.testing.assert_allclose(phi, [0.0, 2.0, 0.0], atol=1e-15)
+
+
+def test_at_the_setpoint_at_rest_the_law_only_cancels_the_estimate() -> None:
+    cfg = BacksteppingConfig()
+    d_hat = np.array([1.0, 1.0, 0.1])
+    tau = control_law(cfg, [10.0, 10.0, 0.0], [0.0, 0.0, 0.0], d_hat, [10.0, 10.0, 0.0])
+    np.testing.assert_allclose(tau, -d_hat, atol=1e-15)
+
+
+def test_law_matches_eq_15_term_by_term() -> None:
+    cfg = BacksteppingConfig()
+    eta, nu, d_hat, eta_d = (np.array(v) for v in (*CASES[0][:2], [0.2, -0.1, 0.0], CASES[0][2]))
+    phi = virtual_control(cfg.K1, eta, eta_d)
+    phi_dot = virtual_control_rate(cfg.K1, eta, nu, eta_d)
+    m, d = cfg.model.M, cfg.model.D
+    expected = -cfg.K2 @ (nu - phi) + d @ nu - d_hat + m @ phi_dot
+    np.testing.assert_allclose(control_law(cfg, eta, nu, d_hat, eta_d), expected)
+
+
+def test_convergence_rate_of_the_paper_gains() -> None:
+    # mu = min(2 - 1/2, (7 - 1)/33.8, 5 - 1): the sway inertia limits the rate.
+    mu = convergence_rate(np.diag([5.0, 5.0, 5.0]), BacksteppingConfig())
+    assert mu == pytest.approx(6.0 / 33.8)
