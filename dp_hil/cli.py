@@ -48,12 +48,60 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from dp_hil.launcher import RunError, run_graph
+
+    scn = _load(args)
+    try:
+        result = run_graph(
+            scn,
+            mode=args.mode,
+            out_dir=args.out,
+            domain_id=args.domain_id,
+            namespace=args.namespace,
+            progress=None if args.quiet else sys.stderr,
+        )
+    except RunError as exc:
+        print(f"dp-hil run: error: {exc}", file=sys.stderr)
+        return 1
+    graph = result.metrics["graph"]
+    stream = sys.stderr if args.json else sys.stdout
+    print(
+        f"graph run ({graph['mode']}): {graph['wall_time_s']:.1f} s wall, "
+        f"real-time factor {graph['real_time_factor']:.2f}, deadline misses "
+        f"{graph['deadline_misses']}, loop latency p50 {graph['latency_p50_ms']} ms / "
+        f"p99 {graph['latency_p99_ms']} ms; artefacts in {result.out_dir}",
+        file=stream,
+    )
+    report(scn, result.metrics, args.json)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dp-hil", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p_sim = sub.add_parser("simulate", help="run a scenario in one process (no ROS)")
     _timing_args(p_sim)
     p_sim.set_defaults(func=cmd_simulate)
+    p_run = sub.add_parser(
+        "run", help="run a scenario through the node graph (one process per node)"
+    )
+    _timing_args(p_run)
+    p_run.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: plant owns /clock, deterministic; realtime: wall clock",
+    )
+    p_run.add_argument(
+        "--domain-id",
+        type=int,
+        default=None,
+        help="ROS_DOMAIN_ID for all processes (default: the environment's)",
+    )
+    p_run.add_argument("--namespace", default="/cs2", help="vessel namespace (default /cs2)")
+    p_run.add_argument("--quiet", action="store_true", help="no progress lines")
+    p_run.set_defaults(func=cmd_run)
     return parser
 
 

@@ -1,0 +1,61 @@
+"""Allocator node: control/wrench -> thrust/command (JointState effort per thruster [N])."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+
+from dp_allocation.allocation import AllocationConfig, allocate
+from dp_hil.conversions import joint_state_msg, stamp_ns, tau_from_wrench
+from dp_hil.node_params import ALLOCATOR
+from dp_hil.node_runtime import OK, WARN, DpNode, run_node
+from dp_hil.qos import CHAIN_QOS
+from dp_hil.topics import CONTROL_WRENCH, THRUST_COMMAND
+
+
+class AllocatorNode(DpNode[AllocationConfig]):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("allocator", ALLOCATOR, **kwargs)
+        self._allocated = 0
+        self._saturated = 0
+        self._bad = 0
+        self._pub = self.create_publisher(JointState, THRUST_COMMAND, CHAIN_QOS)
+        self.create_subscription(WrenchStamped, CONTROL_WRENCH, self._on_wrench, CHAIN_QOS)
+        self.expect_input(CONTROL_WRENCH)
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        self.mark_input(CONTROL_WRENCH)
+        cfg = self.settings
+        try:
+            result = allocate(cfg, tau_from_wrench(msg))
+        except ValueError as exc:
+            self._bad += 1
+            self.get_logger().warning(f"ignored wrench: {exc}")
+            return
+        self._allocated += 1
+        self._saturated += int(result.saturated)
+        self._pub.publish(joint_state_msg(cfg.thruster_names, result.u, stamp_ns(msg)))
+
+    def health(self) -> tuple[int, str, dict[str, Any]]:
+        fraction = self._saturated / self._allocated if self._allocated else 0.0
+        values: dict[str, Any] = {
+            "method": self.settings.method,
+            "allocated": self._allocated,
+            "saturated": self._saturated,
+            "saturated_fraction": f"{fraction:.3f}",
+            "bad_wrenches": self._bad,
+        }
+        if self._bad:
+            return WARN, f"{self._bad} invalid wrenches ignored", values
+        return (WARN, "saturated", values) if fraction > 0.5 else (OK, "ok", values)
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    raise SystemExit(run_node(AllocatorNode, args))
+
+
+if __name__ == "__main__":
+    main()

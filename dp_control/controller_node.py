@@ -1,0 +1,123 @@
+"""Controller node: eq (12)-(15) for each stamp whose pose, twist and d_hat have all arrived.
+
+Publishes control/wrench (the generalized force demand) with the stamp of its inputs. The
+setpoint comes from the `setpoint` topic (transient-local) or, until one arrives, from the
+initial_setpoint parameter (NaN: hold the first measured pose).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+
+from dp_control.backstepping import control_law
+from dp_hil.conversions import (
+    WORLD_FRAME,
+    eta_from_pose,
+    nu_from_twist,
+    stamp_ns,
+    tau_from_wrench,
+    wrench_msg,
+)
+from dp_hil.node_params import CONTROLLER, ControllerSettings
+from dp_hil.node_runtime import OK, WARN, DpNode, run_node
+from dp_hil.qos import CHAIN_QOS, SETPOINT_QOS
+from dp_hil.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, POSE, SETPOINT, TWIST
+
+_MAX_PENDING = 1000
+
+
+class ControllerNode(DpNode[ControllerSettings]):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("controller", CONTROLLER, **kwargs)
+        self._eta_d = self.settings.initial_setpoint
+        self._inputs_by_topic: dict[str, dict[int, np.ndarray]] = {
+            POSE: {},
+            TWIST: {},
+            DISTURBANCE_ESTIMATE: {},
+        }
+        self._last_stamp = -1
+        self._computed = 0
+        self._compute_ms: list[float] = []
+        self._rejected_setpoints = 0
+        self._pub = self.create_publisher(WrenchStamped, CONTROL_WRENCH, CHAIN_QOS)
+        self.create_subscription(PoseStamped, POSE, self._input(POSE, eta_from_pose), CHAIN_QOS)
+        self.create_subscription(TwistStamped, TWIST, self._input(TWIST, nu_from_twist), CHAIN_QOS)
+        self.create_subscription(
+            WrenchStamped,
+            DISTURBANCE_ESTIMATE,
+            self._input(DISTURBANCE_ESTIMATE, tau_from_wrench),
+            CHAIN_QOS,
+        )
+        self.create_subscription(PoseStamped, SETPOINT, self._on_setpoint, SETPOINT_QOS)
+        self.expect_input(POSE, TWIST, DISTURBANCE_ESTIMATE)
+
+    def _input(self, topic: str, convert: Any) -> Any:
+        def callback(msg: Any) -> None:
+            self.mark_input(topic)
+            stamp = stamp_ns(msg)
+            if stamp > self._last_stamp:
+                self._inputs_by_topic[topic][stamp] = convert(msg)
+                self._compute(stamp)
+
+        return callback
+
+    def _on_setpoint(self, msg: PoseStamped) -> None:
+        if msg.header.frame_id not in ("", WORLD_FRAME):
+            self._rejected_setpoints += 1
+            self.get_logger().error(
+                f"setpoint ignored: frame_id {msg.header.frame_id!r}, expected {WORLD_FRAME!r}"
+            )
+            return
+        self._eta_d = eta_from_pose(msg)
+        self.get_logger().info(f"setpoint eta_d = {np.round(self._eta_d, 4).tolist()}")
+
+    def _compute(self, stamp: int) -> None:
+        inputs = self._inputs_by_topic
+        if not all(stamp in samples for samples in inputs.values()):
+            self._drop_excess()
+            return
+        started = time.perf_counter()
+        eta, nu, d_hat = (inputs[t].pop(stamp) for t in (POSE, TWIST, DISTURBANCE_ESTIMATE))
+        if self._eta_d is None:
+            self._eta_d = eta.copy()
+            self.get_logger().info(f"no setpoint yet: holding {np.round(eta, 4).tolist()}")
+        tau = control_law(self.settings.config, eta, nu, d_hat, self._eta_d)
+        self._pub.publish(wrench_msg(tau, stamp))
+        self._compute_ms.append((time.perf_counter() - started) * 1e3)
+        self._computed += 1
+        self._last_stamp = stamp
+        for samples in inputs.values():
+            for old in [s for s in samples if s <= stamp]:
+                del samples[old]
+
+    def _drop_excess(self) -> None:
+        for samples in self._inputs_by_topic.values():
+            while len(samples) > _MAX_PENDING:
+                del samples[min(samples)]
+
+    def health(self) -> tuple[int, str, dict[str, Any]]:
+        values: dict[str, Any] = {
+            "computed": self._computed,
+            "setpoint": "none" if self._eta_d is None else np.round(self._eta_d, 4).tolist(),
+            "rejected_setpoints": self._rejected_setpoints,
+        }
+        if self._compute_ms:
+            recent = np.asarray(self._compute_ms[-1000:])
+            values["compute_p50_ms"] = f"{np.percentile(recent, 50):.3f}"
+            values["compute_max_ms"] = f"{recent.max():.3f}"
+        if self._rejected_setpoints:
+            return WARN, f"{self._rejected_setpoints} setpoints rejected (frame)", values
+        return OK, "ok", values
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    raise SystemExit(run_node(ControllerNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,101 @@
+"""The one place numpy vectors become messages and back (no rclpy.init needed to use it).
+
+eta <-> PoseStamped (world_ned), nu <-> TwistStamped (base_link_frd),
+tau <-> WrenchStamped (force.x, force.y, torque.z), thruster forces <-> JointState.effort.
+Stamps are integer nanoseconds; a run's stamps are epoch + k * period_ns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from numpy.typing import ArrayLike
+from sensor_msgs.msg import JointState
+
+from dp_hil.frames import FloatArray, quaternion_to_yaw, yaw_to_quaternion
+
+WORLD_FRAME = "world_ned"
+BODY_FRAME = "base_link_frd"
+_NS = 1_000_000_000
+
+
+def ns_to_time(stamp_ns: int) -> Time:
+    return Time(sec=stamp_ns // _NS, nanosec=stamp_ns % _NS)
+
+
+def time_to_ns(stamp: Time) -> int:
+    return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def stamp_ns(msg: PoseStamped | TwistStamped | WrenchStamped | JointState) -> int:
+    return time_to_ns(msg.header.stamp)
+
+
+def pose_msg(eta: ArrayLike, stamp: int, frame_id: str = WORLD_FRAME) -> PoseStamped:
+    e = np.asarray(eta, float)
+    msg = PoseStamped()
+    msg.header.stamp = ns_to_time(stamp)
+    msg.header.frame_id = frame_id
+    msg.pose.position.x, msg.pose.position.y = float(e[0]), float(e[1])
+    q = msg.pose.orientation
+    q.x, q.y, q.z, q.w = yaw_to_quaternion(float(e[2]))
+    return msg
+
+
+def eta_from_pose(msg: PoseStamped) -> FloatArray:
+    q = msg.pose.orientation
+    psi = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+    return np.array([msg.pose.position.x, msg.pose.position.y, psi])
+
+
+def twist_msg(nu: ArrayLike, stamp: int) -> TwistStamped:
+    n = np.asarray(nu, float)
+    msg = TwistStamped()
+    msg.header.stamp = ns_to_time(stamp)
+    msg.header.frame_id = BODY_FRAME
+    msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = (float(v) for v in n)
+    return msg
+
+
+def nu_from_twist(msg: TwistStamped) -> FloatArray:
+    return np.array([msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z])
+
+
+def wrench_msg(tau: ArrayLike, stamp: int) -> WrenchStamped:
+    t = np.asarray(tau, float)
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_time(stamp)
+    msg.header.frame_id = BODY_FRAME
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = (float(v) for v in t)
+    return msg
+
+
+def tau_from_wrench(msg: WrenchStamped) -> FloatArray:
+    return np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z])
+
+
+def joint_state_msg(names: Sequence[str], forces: ArrayLike, stamp: int) -> JointState:
+    msg = JointState()
+    msg.header.stamp = ns_to_time(stamp)
+    msg.name = list(names)
+    msg.effort = [float(v) for v in np.asarray(forces, float)]
+    return msg
+
+
+def thrust_from_joint_state(msg: JointState, names: Sequence[str]) -> FloatArray:
+    """Forces ordered like names; the message may list the thrusters in any order."""
+    if len(msg.effort) != len(msg.name):
+        raise ValueError(
+            f"thrust command: {len(msg.name)} names but {len(msg.effort)} effort values"
+        )
+    by_name = dict(zip(msg.name, msg.effort, strict=True))
+    missing = [n for n in names if n not in by_name]
+    if missing:
+        raise ValueError(f"thrust command: no effort for {missing}; got names {list(msg.name)}")
+    forces = np.array([by_name[n] for n in names], dtype=float)
+    if not np.all(np.isfinite(forces)):
+        raise ValueError(f"thrust command: non-finite effort {forces.tolist()}")
+    return forces

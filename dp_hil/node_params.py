@@ -1,0 +1,307 @@
+"""The parameter contract of the four nodes, and the scenario -> parameters mapping.
+
+ROS-free, so the launcher, the params files and the tests share one definition. Matrices are
+double arrays of 3 (diagonal) or 9 (row-major) entries; angles are radians; thrusters are
+parallel arrays indexed like `thrusters.names`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import yaml
+
+from dp_allocation.allocation import METHODS, AllocationConfig
+from dp_control.backstepping import BacksteppingConfig
+from dp_hil.frames import FloatArray
+from dp_hil.params import NodeContract, ParamSpec
+from dp_hil.scenario import Scenario
+from dp_hil.validation import one_of, positive, vector
+from dp_observer.observer import ObserverConfig
+from dp_plant.plant import PlantConfig
+from dp_plant.thrusters import CS2_THRUSTERS, Thruster
+from dp_plant.vessel import CS2_D_DIAG, CS2_M_DIAG, VesselModel
+
+MODES = ("lockstep", "realtime")
+THRUST_SOURCES = ("applied", "commanded")
+NODE_NAMES = ("plant", "observer", "controller", "allocator")
+
+_VESSEL = (
+    ParamSpec(
+        "vessel.M", list(CS2_M_DIAG), "inertia M incl. added mass: 3 diagonal or 9 row-major"
+    ),
+    ParamSpec("vessel.D", list(CS2_D_DIAG), "linear damping D: 3 diagonal or 9 row-major"),
+)
+
+
+def _thruster_specs(limit_meaning: str) -> tuple[ParamSpec, ...]:
+    return (
+        ParamSpec("thrusters.names", [t.name for t in CS2_THRUSTERS], "thruster names, in order"),
+        ParamSpec("thrusters.x", [t.x for t in CS2_THRUSTERS], "x of each thruster from CG [m]"),
+        ParamSpec("thrusters.y", [t.y for t in CS2_THRUSTERS], "y (starboard) from CG [m]"),
+        ParamSpec("thrusters.axis", [t.axis for t in CS2_THRUSTERS], "surge or sway per thruster"),
+        ParamSpec(
+            "thrusters.max_thrust_N",
+            [math.inf] * len(CS2_THRUSTERS),
+            f"|T| limit [N]: {limit_meaning}",
+        ),
+    )
+
+
+def _model(v: Mapping[str, Any]) -> VesselModel:
+    return VesselModel(np.asarray(v["vessel.M"], float), np.asarray(v["vessel.D"], float))
+
+
+def _thrusters(v: Mapping[str, Any]) -> tuple[Thruster, ...]:
+    names = list(v["thrusters.names"])
+    arrays = {k: list(v[f"thrusters.{k}"]) for k in ("x", "y", "axis", "max_thrust_N")}
+    for key, values in arrays.items():
+        if len(values) != len(names):
+            raise ValueError(
+                f"thrusters.{key}: expected {len(names)} entries (one per thrusters.names), "
+                f"got {len(values)}"
+            )
+    return tuple(
+        Thruster(str(n), float(x), float(y), str(a), float(m))
+        for n, x, y, a, m in zip(
+            names, arrays["x"], arrays["y"], arrays["axis"], arrays["max_thrust_N"], strict=True
+        )
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class PlantSettings:
+    config: PlantConfig
+    mode: str
+    rate_hz: float
+    duration_s: float  # 0: run until stopped
+    eta0: FloatArray
+    nu0: FloatArray
+    lockstep_timeout_s: float
+    autostart: bool
+
+
+def _plant(v: Mapping[str, Any]) -> PlantSettings:
+    duration = float(v["duration_s"])
+    if not (math.isfinite(duration) and duration >= 0.0):
+        raise ValueError(f"duration_s must be >= 0 (0 = until stopped), got {duration!r}")
+    return PlantSettings(
+        config=PlantConfig(
+            model=_model(v),
+            thrusters=_thrusters(v),
+            d=vector("disturbance.d", v["disturbance.d"], 3),
+            substeps=int(v["substeps"]),
+        ),
+        mode=one_of("mode", str(v["mode"]), MODES),
+        rate_hz=positive("rate_hz", v["rate_hz"]),
+        duration_s=duration,
+        eta0=vector("initial.eta", v["initial.eta"], 3),
+        nu0=vector("initial.nu", v["initial.nu"], 3),
+        lockstep_timeout_s=positive("lockstep_timeout_s", v["lockstep_timeout_s"]),
+        autostart=bool(v["autostart"]),
+    )
+
+
+PLANT = NodeContract(
+    "plant",
+    (
+        *_VESSEL,
+        *_thruster_specs("physical limit the plant enforces (eq 22)"),
+        ParamSpec("mode", "realtime", "lockstep (owns /clock, waits for each command) or realtime"),
+        ParamSpec(
+            "rate_hz", 100.0, "sample rate of the sensor/command loop [Hz]", True, 1.0, 1000.0
+        ),
+        ParamSpec("duration_s", 0.0, "stop stepping after this sim time [s]; 0 = never", True, 0.0),
+        ParamSpec("substeps", 4, "RK4 sub-steps per sample", True, 1, 1000),
+        ParamSpec(
+            "disturbance.d",
+            [0.0, 0.0, 0.0],
+            "constant body-frame disturbance [N, N, N m]",
+            read_only=False,
+        ),
+        ParamSpec("initial.eta", [0.0, 0.0, 0.0], "initial [x, y, psi] in world_ned [m, m, rad]"),
+        ParamSpec("initial.nu", [0.0, 0.0, 0.0], "initial [u, v, r] in base_link_frd"),
+        ParamSpec(
+            "lockstep_timeout_s",
+            5.0,
+            "report a missing command after this wall time [s]",
+            True,
+            0.01,
+            3600.0,
+        ),
+        ParamSpec("autostart", True, "start stepping once the graph is connected (else ~/start)"),
+    ),
+    _plant,
+)
+
+
+@dataclass(frozen=True, eq=False)
+class ObserverSettings:
+    config: ObserverConfig | None  # None: disabled, d_hat = 0
+    thrust_source: str
+
+
+def _observer(v: Mapping[str, Any]) -> ObserverSettings:
+    cfg = ObserverConfig(np.asarray(v["gains.K0"], float), _model(v)) if v["enabled"] else None
+    return ObserverSettings(cfg, one_of("thrust_source", str(v["thrust_source"]), THRUST_SOURCES))
+
+
+OBSERVER = NodeContract(
+    "observer",
+    (
+        *_VESSEL,
+        ParamSpec(
+            "gains.K0",
+            [5.0, 5.0, 5.0],
+            "observer gain K0 (eq 7-8): 3 diag or 9 entries",
+            read_only=False,
+        ),
+        ParamSpec("enabled", True, "false: publish d_hat = 0 (controller without observer)"),
+        ParamSpec(
+            "thrust_source",
+            "applied",
+            "applied: B tau_p from thrust/applied (eq 24); commanded: control/wrench (eq 8)",
+        ),
+    ),
+    _observer,
+)
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerSettings:
+    config: BacksteppingConfig
+    initial_setpoint: FloatArray | None  # None: hold the first measured pose
+
+
+def _controller(v: Mapping[str, Any]) -> ControllerSettings:
+    sp = np.asarray(v["initial_setpoint"], float)
+    setpoint = None if np.all(np.isnan(sp)) else vector("initial_setpoint", sp, 3)
+    cfg = BacksteppingConfig(
+        np.asarray(v["gains.K1"], float), np.asarray(v["gains.K2"], float), _model(v)
+    )
+    return ControllerSettings(cfg, setpoint)
+
+
+CONTROLLER = NodeContract(
+    "controller",
+    (
+        *_VESSEL,
+        ParamSpec("gains.K1", [2.0, 2.0, 2.0], "K1 of eq (13), diagonal", read_only=False),
+        ParamSpec("gains.K2", [7.0, 7.0, 7.0], "K2 of eq (15)", read_only=False),
+        ParamSpec(
+            "initial_setpoint",
+            [math.nan] * 3,
+            "eta_d [x, y, psi] until a setpoint message arrives; NaN = hold first pose",
+        ),
+    ),
+    _controller,
+)
+
+
+def _allocator(v: Mapping[str, Any]) -> AllocationConfig:
+    return AllocationConfig(
+        _thrusters(v), one_of("allocation.method", str(v["allocation.method"]), METHODS)
+    )
+
+
+ALLOCATOR = NodeContract(
+    "allocator",
+    (
+        *_thruster_specs("allocation limit (may differ from the physical one)"),
+        ParamSpec(
+            "allocation.method",
+            "clip",
+            "clip (eq 22 per thruster) or scale (keep direction)",
+            read_only=False,
+        ),
+    ),
+    _allocator,
+)
+
+CONTRACTS: dict[str, NodeContract[Any]] = {
+    "plant": PLANT,
+    "observer": OBSERVER,
+    "controller": CONTROLLER,
+    "allocator": ALLOCATOR,
+}
+
+
+def _matrix_param(a: FloatArray) -> list[float]:
+    return [float(x) for x in np.asarray(a).reshape(-1)]
+
+
+def _thruster_params(thrusters: tuple[Thruster, ...]) -> dict[str, Any]:
+    return {
+        "thrusters.names": [t.name for t in thrusters],
+        "thrusters.x": [float(t.x) for t in thrusters],
+        "thrusters.y": [float(t.y) for t in thrusters],
+        "thrusters.axis": [t.axis for t in thrusters],
+        "thrusters.max_thrust_N": [float(t.max_thrust_N) for t in thrusters],
+    }
+
+
+def scenario_parameters(scn: Scenario, mode: str) -> dict[str, dict[str, Any]]:
+    """Per-node parameter values that make the graph run exactly the scenario."""
+    one_of("mode", mode, MODES)
+    nominal = scn.controller.model
+    vessel = {"vessel.M": _matrix_param(nominal.M), "vessel.D": _matrix_param(nominal.D)}
+    plant_model = scn.plant.model
+    observer_gain = scn.observer.K0 if scn.observer is not None else np.diag([5.0, 5.0, 5.0])
+    return {
+        "plant": {
+            "vessel.M": _matrix_param(plant_model.M),
+            "vessel.D": _matrix_param(plant_model.D),
+            **_thruster_params(scn.plant.thrusters),
+            "mode": mode,
+            "rate_hz": float(scn.rate_hz),
+            "duration_s": float(scn.duration_s),
+            "substeps": int(scn.plant.substeps),
+            "disturbance.d": _matrix_param(scn.plant.d),
+            "initial.eta": _matrix_param(scn.eta0),
+            "initial.nu": _matrix_param(scn.nu0),
+            "lockstep_timeout_s": 5.0,
+            "autostart": False,
+        },
+        "observer": {
+            **vessel,
+            "gains.K0": _matrix_param(observer_gain),
+            "enabled": scn.observer is not None,
+            "thrust_source": "applied",
+        },
+        "controller": {
+            **vessel,
+            "gains.K1": _matrix_param(scn.controller.K1),
+            "gains.K2": _matrix_param(scn.controller.K2),
+            "initial_setpoint": _matrix_param(scn.eta_d),
+        },
+        "allocator": {
+            **_thruster_params(scn.allocation.thrusters),
+            "allocation.method": scn.allocation.method,
+        },
+    }
+
+
+class _NoAliasDumper(yaml.SafeDumper):
+    """rcl's params-file parser refuses YAML aliases, which shared lists would produce."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def params_yaml(data: dict[str, Any]) -> str:
+    return yaml.dump(data, Dumper=_NoAliasDumper, sort_keys=False, default_flow_style=None)
+
+
+def params_file_data(
+    params_by_node: dict[str, dict[str, Any]], namespace: str = "/**", use_sim_time: bool = False
+) -> dict[str, Any]:
+    """`--params-file` content: one `<namespace>/<node>: ros__parameters:` section per node."""
+    ns = namespace.rstrip("/")
+    return {
+        f"{ns}/{node}": {"ros__parameters": {**values, "use_sim_time": use_sim_time}}
+        for node, values in params_by_node.items()
+    }

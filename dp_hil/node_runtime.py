@@ -1,0 +1,121 @@
+"""What every dp_hil node shares: parameters, 1 Hz diagnostics, input staleness, clean shutdown.
+
+Shutdown: rclpy's own signal handlers end busy nodes with tracebacks, so nodes install their
+own SIGINT/SIGTERM handlers that set a flag, and spin a SingleThreadedExecutor with spin_once
+(the multi-threaded one lost messages on this 2-core machine).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from types import FrameType
+from typing import Any, Generic, TypeVar
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from dp_hil.param_bridge import ParameterBridge
+from dp_hil.params import NodeContract
+from dp_hil.qos import DIAGNOSTICS_QOS
+from dp_hil.topics import DIAGNOSTICS
+
+T = TypeVar("T")
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+# An input older than this [s, wall] is reported stale once the node has received it.
+STALE_AFTER_S = 1.0
+EXIT_BAD_PARAMETER = 2
+
+
+class DpNode(Node, Generic[T]):
+    """Base of the four nodes. Subclasses implement `health()` for their diagnostics."""
+
+    def __init__(self, name: str, contract: NodeContract[T], **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.params = ParameterBridge(self, contract, self.on_settings)
+        self._inputs: dict[str, float | None] = {}
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
+
+    @property
+    def settings(self) -> T:
+        return self.params.settings
+
+    def on_settings(self, settings: T) -> None:
+        """Called after a run-time parameter change was validated and accepted."""
+
+    def expect_input(self, *topics: str) -> None:
+        for topic in topics:
+            self._inputs.setdefault(topic, None)
+
+    def mark_input(self, topic: str) -> None:
+        self._inputs[topic] = time.monotonic()
+
+    def health(self) -> tuple[int, str, dict[str, Any]]:
+        """(level, message, key values) of the node's own function; staleness is added."""
+        return OK, "ok", {}
+
+    def publish_diagnostics(self) -> None:
+        level, message, values = self.health()
+        now = time.monotonic()
+        problems = []
+        for topic, seen in self._inputs.items():
+            age = None if seen is None else now - seen
+            values[f"age_s[{topic}]"] = "never" if age is None else f"{age:.3f}"
+            if age is not None and age > STALE_AFTER_S:
+                problems.append(f"stale {topic} ({age:.1f} s)")
+        if problems and level == OK:
+            level = WARN
+        if problems:
+            message = "; ".join([*problems, message])
+        status = DiagnosticStatus(
+            level=level,
+            name=f"dp_hil/{self.get_name()}",
+            message=message,
+            hardware_id=self.get_namespace(),
+            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+        )
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+    def on_shutdown(self) -> None:
+        """Last words before the node is destroyed (e.g. a summary in the log)."""
+
+
+def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"requested": False}
+
+    def request_stop(signum: int, frame: FrameType | None) -> None:
+        stop["requested"] = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    try:
+        node = factory()
+    except (ValueError, TypeError, ParameterException) as exc:
+        print(f"[dp_hil] invalid parameter: {exc}", file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETER
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop["requested"] and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        node.on_shutdown()
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,31 @@
+"""QoS of the topic contract. Subscribers use the same profile as the publisher they match.
+
+Chain topics (state, estimate, wrench, thrust) are reliable and transient-local with a deep
+history: in lockstep a sample that a late-matching reader missed at start-up would stall the
+loop, and transient-local hands it the samples it missed (up to CHAIN_DEPTH).
+"""
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+CHAIN_DEPTH = 200
+
+CHAIN_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=CHAIN_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+# Operator setpoint: the last one is kept for late joiners.
+SETPOINT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+DIAGNOSTICS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)
+# rclpy's TimeSource subscribes best-effort; a reliable writer serves it as well.
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)

@@ -1,0 +1,12 @@
+"""Topic names of the contract (relative to the vessel namespace, except /clock, /diagnostics)."""
+
+POSE = "state/pose"
+TWIST = "state/twist"
+THRUST_APPLIED = "thrust/applied"
+THRUST_COMMAND = "thrust/command"
+CONTROL_WRENCH = "control/wrench"
+DISTURBANCE_ESTIMATE = "disturbance/estimate"
+DISTURBANCE_TRUTH = "disturbance/truth"
+SETPOINT = "setpoint"
+CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"

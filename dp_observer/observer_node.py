@@ -1,0 +1,121 @@
+"""Observer node: d_hat_k from state/twist and the thrust of each sample, matched by stamp.
+
+For stamp k+1 it needs nu_k+1 and the thrust that acted over [t_k, t_k+1] (stamped k):
+thrust/applied (eq 24, default) or control/wrench (eq 8, commanded). dt comes from the stamps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+
+from dp_hil.conversions import nu_from_twist, stamp_ns, tau_from_wrench, wrench_msg
+from dp_hil.node_params import OBSERVER, ObserverSettings
+from dp_hil.node_runtime import OK, WARN, DpNode, run_node
+from dp_hil.qos import CHAIN_QOS
+from dp_hil.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, THRUST_APPLIED, TWIST
+from dp_observer import observer
+
+# Samples kept while waiting for their partner message (a few seconds at 100 Hz).
+_MAX_PENDING = 1000
+
+
+class ObserverNode(DpNode[ObserverSettings]):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("observer", OBSERVER, **kwargs)
+        self._thrust_topic = (
+            THRUST_APPLIED if self.settings.thrust_source == "applied" else CONTROL_WRENCH
+        )
+        self._twists: dict[int, np.ndarray] = {}
+        self._thrusts: dict[int, np.ndarray] = {}
+        self._cfg = self.settings.config
+        self._q: observer.ObserverState | None = None
+        self._last: tuple[int, np.ndarray] | None = None  # (stamp, nu) of the last estimate
+        self._held_thrust: np.ndarray | None = None
+        self._missing_thrust = 0
+        self._estimates = 0
+        self._pub = self.create_publisher(WrenchStamped, DISTURBANCE_ESTIMATE, CHAIN_QOS)
+        self.create_subscription(TwistStamped, TWIST, self._on_twist, CHAIN_QOS)
+        self.create_subscription(WrenchStamped, self._thrust_topic, self._on_thrust, CHAIN_QOS)
+        self.expect_input(TWIST, self._thrust_topic)
+
+    def _on_twist(self, msg: TwistStamped) -> None:
+        self.mark_input(TWIST)
+        stamp = stamp_ns(msg)
+        if self._last is None or stamp > self._last[0]:
+            self._twists[stamp] = nu_from_twist(msg)
+            self._advance()
+
+    def _on_thrust(self, msg: WrenchStamped) -> None:
+        self.mark_input(self._thrust_topic)
+        stamp = stamp_ns(msg)
+        if self._last is None or stamp >= self._last[0]:
+            self._thrusts[stamp] = tau_from_wrench(msg)
+            self._advance()
+
+    def _advance(self) -> None:
+        """Estimate every twist sample whose predecessor's thrust is known, in stamp order."""
+        cfg = self._cfg
+        while self._twists:
+            stamp = min(self._twists)
+            nu = self._twists[stamp]
+            if cfg is None:
+                d_hat = np.zeros(3)
+            elif self._q is None or self._last is None:
+                self._q = observer.initial_state(cfg, nu)
+                d_hat = observer.estimate(cfg, self._q, nu)
+            else:
+                last_stamp, last_nu = self._last
+                tau = self._thrusts.pop(last_stamp, None)
+                if tau is None:
+                    if len(self._twists) < 3 or self._held_thrust is None:
+                        return  # wait for the thrust of the previous sample
+                    tau = self._held_thrust  # it never came: hold the previous one
+                    self._missing_thrust += 1
+                self._held_thrust = tau
+                dt = (stamp - last_stamp) * 1e-9
+                self._q = observer.propagate(cfg, self._q, last_nu, nu, tau, dt)
+                d_hat = observer.estimate(cfg, self._q, nu)
+            del self._twists[stamp]
+            self._last = (stamp, nu)
+            self._estimates += 1
+            self._pub.publish(wrench_msg(d_hat, stamp))
+        self._drop_old()
+
+    def _drop_old(self) -> None:
+        if self._last is not None:
+            for old in [s for s in self._thrusts if s < self._last[0]]:
+                del self._thrusts[old]
+        for pending in (self._twists, self._thrusts):
+            while len(pending) > _MAX_PENDING:
+                del pending[min(pending)]
+
+    def on_settings(self, settings: ObserverSettings) -> None:
+        # A new K0 keeps the current estimate: re-seed q so that d_hat does not jump.
+        old, new = self._cfg, settings.config
+        if old is not None and new is not None and self._q is not None and self._last is not None:
+            nu = self._last[1]
+            self._q = observer.initial_state(new, nu, observer.estimate(old, self._q, nu))
+        self._cfg = new
+
+    def health(self) -> tuple[int, str, dict[str, Any]]:
+        values: dict[str, Any] = {
+            "thrust_source": self._thrust_topic,
+            "estimates": self._estimates,
+            "missing_thrust_samples": self._missing_thrust,
+            "enabled": self._cfg is not None,
+        }
+        if self._missing_thrust:
+            return WARN, f"{self._missing_thrust} samples without thrust (held previous)", values
+        return OK, "ok", values
+
+
+def main(args: Sequence[str] | None = None) -> None:
+    raise SystemExit(run_node(ObserverNode, args))
+
+
+if __name__ == "__main__":
+    main()
