@@ -1,12 +1,15 @@
 # Quick start: `make demo` (the paper scenario through the node graph) and `make test`.
 # Both create .venv from requirements.txt when it is missing or older than the pins.
+# Every ROS process keeps DDS on this machine; pick a domain with DOMAIN_ID=<n>.
 PYTHON ?= python3.11
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 SCENARIO ?= config/scenarios/paper.yaml
+DOMAIN_ID ?= $(or $(ROS_DOMAIN_ID),0)
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo simulate test lint typecheck clean
+.PHONY: demo simulate colcon test lint typecheck clean
 
 $(STAMP): requirements.txt setup.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -16,10 +19,10 @@ $(STAMP): requirements.txt setup.py
 	touch $@
 
 demo: $(STAMP)
-	$(PY) -m dp_hil simulate $(SCENARIO)
+	$(PY) -m dp_hil run $(SCENARIO) --mode lockstep --domain-id $(DOMAIN_ID)
 
 simulate: $(STAMP)
-	$(PY) -m dp_hil simulate $(SCENARIO) --json
+	$(PY) -m dp_hil simulate $(SCENARIO)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
@@ -29,6 +32,9 @@ typecheck: $(STAMP)
 
 test: lint typecheck
 	$(PY) -m pytest
+
+colcon: $(STAMP)
+	$(VENV)/bin/colcon build --base-paths . --build-base build --install-base install
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .mypy_cache .ruff_cache

@@ -12,7 +12,6 @@ from dp_allocation.allocation import AllocationConfig, allocate
 from dp_hil.conversions import joint_state_msg, stamp_ns, tau_from_wrench
 from dp_hil.node_params import ALLOCATOR
 from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.qos import CHAIN_QOS
 from dp_hil.topics import CONTROL_WRENCH, THRUST_COMMAND
 
 
@@ -22,8 +21,8 @@ class AllocatorNode(DpNode[AllocationConfig]):
         self._allocated = 0
         self._saturated = 0
         self._bad = 0
-        self._pub = self.create_publisher(JointState, THRUST_COMMAND, CHAIN_QOS)
-        self.create_subscription(WrenchStamped, CONTROL_WRENCH, self._on_wrench, CHAIN_QOS)
+        self._pub = self.chain_publisher(JointState, THRUST_COMMAND)
+        self.chain_subscription(WrenchStamped, CONTROL_WRENCH, self._on_wrench)
         self.expect_input(CONTROL_WRENCH)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:

@@ -25,7 +25,7 @@ from dp_hil.conversions import (
 )
 from dp_hil.node_params import CONTROLLER, ControllerSettings
 from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.qos import CHAIN_QOS, SETPOINT_QOS
+from dp_hil.qos import SETPOINT_QOS
 from dp_hil.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, POSE, SETPOINT, TWIST
 
 _MAX_PENDING = 1000
@@ -44,14 +44,11 @@ class ControllerNode(DpNode[ControllerSettings]):
         self._computed = 0
         self._compute_ms: list[float] = []
         self._rejected_setpoints = 0
-        self._pub = self.create_publisher(WrenchStamped, CONTROL_WRENCH, CHAIN_QOS)
-        self.create_subscription(PoseStamped, POSE, self._input(POSE, eta_from_pose), CHAIN_QOS)
-        self.create_subscription(TwistStamped, TWIST, self._input(TWIST, nu_from_twist), CHAIN_QOS)
-        self.create_subscription(
-            WrenchStamped,
-            DISTURBANCE_ESTIMATE,
-            self._input(DISTURBANCE_ESTIMATE, tau_from_wrench),
-            CHAIN_QOS,
+        self._pub = self.chain_publisher(WrenchStamped, CONTROL_WRENCH)
+        self.chain_subscription(PoseStamped, POSE, self._input(POSE, eta_from_pose))
+        self.chain_subscription(TwistStamped, TWIST, self._input(TWIST, nu_from_twist))
+        self.chain_subscription(
+            WrenchStamped, DISTURBANCE_ESTIMATE, self._input(DISTURBANCE_ESTIMATE, tau_from_wrench)
         )
         self.create_subscription(PoseStamped, SETPOINT, self._on_setpoint, SETPOINT_QOS)
         self.expect_input(POSE, TWIST, DISTURBANCE_ESTIMATE)

@@ -44,6 +44,7 @@ from dp_hil.conversions import (
 )
 from dp_hil.metrics import compute_metrics
 from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
+from dp_hil.node_runtime import RT_PRIORITY_ENV
 from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.scenario import Scenario
 from dp_hil.topics import (
@@ -107,12 +108,16 @@ class NodeProcess:
         return "\n".join(f"    {line}" for line in text[-lines:])
 
 
-def ros_environment(domain_id: int | None) -> dict[str, str]:
-    """Environment for every process of a run: DDS on this machine, on the run's domain."""
+def ros_environment(domain_id: int | None, rt_priority: int = 0) -> dict[str, str]:
+    """Environment for every process of a run: DDS on this machine, on the run's domain.
+
+    rt_priority > 0 asks the nodes for SCHED_FIFO at that priority (realtime mode).
+    """
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
+    env[RT_PRIORITY_ENV] = str(rt_priority)
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env
 
@@ -172,6 +177,12 @@ def stop_nodes(procs: list[NodeProcess], timeout_s: float = STOP_TIMEOUT_S) -> d
 @dataclass
 class PlantReport:
     values: dict[str, str] = field(default_factory=dict)
+
+    def integer(self, key: str) -> int | None:
+        try:
+            return int(self.values[key])
+        except (KeyError, ValueError):
+            return None
 
     def number(self, key: str) -> float | None:
         try:
@@ -317,16 +328,23 @@ def run_graph(
     progress: TextIO | None = sys.stderr,
     connect_timeout_s: float = 30.0,
     stall_timeout_s: float = 20.0,
+    param_overrides: dict[str, dict[str, Any]] | None = None,
+    rt_priority: int = 0,
 ) -> RunResult:
-    """Run the scenario through the node graph; raises RunError naming what went wrong."""
+    """Run the scenario through the node graph; raises RunError naming what went wrong.
+
+    param_overrides: per-node parameter values applied on top of the scenario's.
+    """
     out = out_dir or default_out_dir(scn, mode)
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     lockstep = mode == "lockstep"
     params = scenario_parameters(scn, mode)
+    for node, values in (param_overrides or {}).items():
+        params[node].update(values)
     params_file = out / "params.yaml"
     params_file.write_text(params_yaml(params_file_data(params, namespace, use_sim_time=lockstep)))
-    env = ros_environment(domain_id)
+    env = ros_environment(domain_id, rt_priority if not lockstep else 0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
 
@@ -363,6 +381,14 @@ def run_graph(
                         + "; ".join(missing)
                     )
                 spin()
+            # graph visible; now every writer/reader pair must be matched (the plant knows)
+            while monitor.plant.values.get("ready") != "True":
+                if time.monotonic() > deadline:
+                    raise RunError(
+                        f"graph not connected after {connect_timeout_s:.0f} s: plant reports "
+                        f"{monitor.plant.values or 'nothing'}"
+                    )
+                spin()
             future = monitor.start_client.call_async(Trigger.Request())
             while not future.done():
                 spin()
@@ -371,13 +397,13 @@ def run_graph(
                 raise RunError(f"plant refused to start: {getattr(response, 'message', None)}")
             run_start = time.monotonic()
             _wait_for_end(monitor, scn, spin, progress, lockstep, run_start, stall_timeout_s)
+            run_wall = time.monotonic() - run_start
             # the plant's last diagnostics carry its latency and deadline figures
             report_deadline = time.monotonic() + 2.5
             while monitor.plant.values.get("finished") != "True":
                 if time.monotonic() > report_deadline:
                     break
                 spin()
-            run_wall = time.monotonic() - run_start
             codes = stop_nodes(procs)
             procs = []
     finally:
@@ -395,15 +421,12 @@ def run_graph(
         "wall_time_s": run_wall,
         "real_time_factor": sim_time / run_wall if run_wall > 0 else math.inf,
         **{
+            k: monitor.plant.integer(k)
+            for k in ("deadline_misses", "late_commands", "lockstep_timeouts", "samples")
+        },
+        **{
             k: monitor.plant.number(k)
-            for k in (
-                "deadline_misses",
-                "late_commands",
-                "lockstep_timeouts",
-                "latency_p50_ms",
-                "latency_p99_ms",
-                "latency_max_ms",
-            )
+            for k in ("latency_p50_ms", "latency_p99_ms", "latency_max_ms")
         },
         "messages": {topic: len(samples) for topic, samples in monitor.raw.items()},
     }

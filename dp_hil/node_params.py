@@ -244,8 +244,14 @@ def _thruster_params(thrusters: tuple[Thruster, ...]) -> dict[str, Any]:
     }
 
 
-def scenario_parameters(scn: Scenario, mode: str) -> dict[str, dict[str, Any]]:
-    """Per-node parameter values that make the graph run exactly the scenario."""
+def scenario_parameters(
+    scn: Scenario, mode: str, autostart: bool = False
+) -> dict[str, dict[str, Any]]:
+    """Per-node parameter values that make the graph run exactly the scenario.
+
+    autostart False: the plant waits for ~/start (the launcher calls it once the graph is
+    connected); True: it starts by itself once the control side is discovered (ros2 run/launch).
+    """
     one_of("mode", mode, MODES)
     nominal = scn.controller.model
     vessel = {"vessel.M": _matrix_param(nominal.M), "vessel.D": _matrix_param(nominal.D)}
@@ -264,7 +270,7 @@ def scenario_parameters(scn: Scenario, mode: str) -> dict[str, dict[str, Any]]:
             "initial.eta": _matrix_param(scn.eta0),
             "initial.nu": _matrix_param(scn.nu0),
             "lockstep_timeout_s": 5.0,
-            "autostart": False,
+            "autostart": autostart,
         },
         "observer": {
             **vessel,

@@ -7,6 +7,8 @@ own SIGINT/SIGTERM handlers that set a flag, and spin a SingleThreadedExecutor w
 
 from __future__ import annotations
 
+import gc
+import os
 import signal
 import sys
 import time
@@ -20,11 +22,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 
 from dp_hil.param_bridge import ParameterBridge
 from dp_hil.params import NodeContract
-from dp_hil.qos import DIAGNOSTICS_QOS
+from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS
 from dp_hil.topics import DIAGNOSTICS
 
 T = TypeVar("T")
@@ -33,18 +37,51 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 # An input older than this [s, wall] is reported stale once the node has received it.
 STALE_AFTER_S = 1.0
 EXIT_BAD_PARAMETER = 2
+RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"
 
 
 class DpNode(Node, Generic[T]):
-    """Base of the four nodes. Subclasses implement `health()` for their diagnostics."""
+    """Base of the four nodes. Subclasses implement `health()` for their diagnostics.
+
+    Chain endpoints are created with chain_publisher / chain_subscription, which also record
+    how many peers each must be matched with. `connected` is True once every one is matched
+    pairwise (not only visible in the graph); diagnostics report it at once when it turns
+    True, and the plant starts stepping only when every node of its vessel reports it.
+    """
 
     def __init__(self, name: str, contract: NodeContract[T], **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.params = ParameterBridge(self, contract, self.on_settings)
         self._inputs: dict[str, float | None] = {}
+        self._links: list[tuple[str, Callable[[], int], int]] = []
+        self.connected = False
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
+        self._link_timer = self.create_timer(0.05, self._check_links, clock=self.steady)
+
+    def chain_publisher(self, msg_type: type, topic: str, readers: int = 1) -> Publisher:
+        pub = self.create_publisher(msg_type, topic, CHAIN_QOS)
+        if readers > 0:
+            self._links.append((f"{topic} (readers)", pub.get_subscription_count, readers))
+        return pub
+
+    def chain_subscription(
+        self, msg_type: type, topic: str, callback: Callable[[Any], None], writers: int = 1
+    ) -> Subscription:
+        sub = self.create_subscription(msg_type, topic, callback, CHAIN_QOS)
+        if writers > 0:
+            self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
+        return sub
+
+    def unmatched(self) -> list[str]:
+        return [f"{name} {count()}/{need}" for name, count, need in self._links if count() < need]
+
+    def _check_links(self) -> None:
+        connected = not self.unmatched()
+        if connected != self.connected:
+            self.connected = connected
+            self.publish_diagnostics()
 
     @property
     def settings(self) -> T:
@@ -66,6 +103,9 @@ class DpNode(Node, Generic[T]):
 
     def publish_diagnostics(self) -> None:
         level, message, values = self.health()
+        values["connected"] = self.connected
+        if not self.connected:
+            values["unmatched"] = "; ".join(self.unmatched())
         now = time.monotonic()
         problems = []
         for topic, seen in self._inputs.items():
@@ -92,6 +132,22 @@ class DpNode(Node, Generic[T]):
         """Last words before the node is destroyed (e.g. a summary in the log)."""
 
 
+def apply_rt_priority(log: Callable[[str], None]) -> None:
+    """SCHED_FIFO at $DP_HIL_RT_PRIORITY (set by `dp-hil run --mode realtime`), if allowed.
+
+    The nodes are event-driven (they sleep in spin_once), so a real-time class only shortens
+    their wake-up latency; without the privilege the node runs normally and says so.
+    """
+    value = os.environ.get(RT_PRIORITY_ENV, "")
+    if not value or value == "0":
+        return
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(value)))
+        log(f"real-time scheduling: SCHED_FIFO priority {value}")
+    except (OSError, ValueError) as exc:
+        log(f"real-time scheduling not available ({exc}); running with normal priority")
+
+
 def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -108,6 +164,11 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
         print(f"[dp_hil] invalid parameter: {exc}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return EXIT_BAD_PARAMETER
+    # Objects built at start-up live for the whole run: keep the collector from walking them
+    # again and again in the control loop (collections of a big heap cost milliseconds).
+    gc.collect()
+    gc.freeze()
+    apply_rt_priority(node.get_logger().info)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:

@@ -15,7 +15,6 @@ from geometry_msgs.msg import TwistStamped, WrenchStamped
 from dp_hil.conversions import nu_from_twist, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.node_params import OBSERVER, ObserverSettings
 from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.qos import CHAIN_QOS
 from dp_hil.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, THRUST_APPLIED, TWIST
 from dp_observer import observer
 
@@ -37,9 +36,9 @@ class ObserverNode(DpNode[ObserverSettings]):
         self._held_thrust: np.ndarray | None = None
         self._missing_thrust = 0
         self._estimates = 0
-        self._pub = self.create_publisher(WrenchStamped, DISTURBANCE_ESTIMATE, CHAIN_QOS)
-        self.create_subscription(TwistStamped, TWIST, self._on_twist, CHAIN_QOS)
-        self.create_subscription(WrenchStamped, self._thrust_topic, self._on_thrust, CHAIN_QOS)
+        self._pub = self.chain_publisher(WrenchStamped, DISTURBANCE_ESTIMATE)
+        self.chain_subscription(TwistStamped, TWIST, self._on_twist)
+        self.chain_subscription(WrenchStamped, self._thrust_topic, self._on_thrust)
         self.expect_input(TWIST, self._thrust_topic)
 
     def _on_twist(self, msg: TwistStamped) -> None:

@@ -4,7 +4,9 @@ Publishes the sensor sample k (state/pose, state/twist, and /clock in lockstep) 
 epoch + k * period, applies the thruster command for stamp k over [t_k, t_k+1] and publishes
 what it applied (thrust/applied, B tau_p) and the true disturbance, both stamped k.
 - realtime: a steady-clock timer ticks every period; the command for k must arrive before tick
-  k+1, else it is a deadline miss and the previous command is held (zero-order hold).
+  k+1, else it is a deadline miss and the previous command is held (zero-order hold). The
+  schedule starts when the command for sample 0 arrives: that first round trip carries DDS
+  matching and first-call costs and says nothing about the loop's timing.
 - lockstep: step k is integrated when the command for k arrives; a command missing for
   lockstep_timeout_s is reported (log + /diagnostics) and the plant keeps waiting.
 """
@@ -16,6 +18,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -31,10 +34,11 @@ from dp_hil.conversions import (
 )
 from dp_hil.node_params import PLANT, PlantSettings
 from dp_hil.node_runtime import ERROR, OK, WARN, DpNode, run_node
-from dp_hil.qos import CHAIN_QOS, CLOCK_QOS
+from dp_hil.qos import CLOCK_QOS, DIAGNOSTICS_QOS
 from dp_hil.scenario import period_ns
 from dp_hil.topics import (
     CLOCK,
+    DIAGNOSTICS,
     DISTURBANCE_TRUTH,
     POSE,
     THRUST_APPLIED,
@@ -43,8 +47,8 @@ from dp_hil.topics import (
 )
 from dp_plant.plant import PlantConfig, initial_state, plant_step
 
-# Topics whose readers must be matched before autostart (the control side is up).
-_AUTOSTART_READERS = (POSE, TWIST, THRUST_APPLIED)
+# Nodes whose `connected` diagnostics the plant waits for before it starts the loop.
+CONTROL_SIDE = ("observer", "controller", "allocator")
 
 
 class PlantNode(DpNode[PlantSettings]):
@@ -63,7 +67,10 @@ class PlantNode(DpNode[PlantSettings]):
         self._finished = False
         self._command: np.ndarray | None = None  # command for the current stamp, if arrived
         self._held = np.zeros(len(self._cfg.thrusters))
-        self._published_at = 0.0
+        self._published_at: dict[int, float] = {}  # k -> monotonic time sample k went out
+        self._missed_steps: list[int] = []
+        self._schedule_start = 0.0  # realtime: monotonic time of tick 0
+        self._tick_late_ms: list[float] = []
         self._latencies_ms: list[float] = []
         self._deadline_misses = 0
         self._late_commands = 0
@@ -72,34 +79,48 @@ class PlantNode(DpNode[PlantSettings]):
         self._timeout_reported_k = -1
         self._saturated_steps = 0
 
-        self._pose_pub = self.create_publisher(PoseStamped, POSE, CHAIN_QOS)
-        self._twist_pub = self.create_publisher(TwistStamped, TWIST, CHAIN_QOS)
-        self._applied_pub = self.create_publisher(WrenchStamped, THRUST_APPLIED, CHAIN_QOS)
-        self._truth_pub = self.create_publisher(WrenchStamped, DISTURBANCE_TRUTH, CHAIN_QOS)
+        # readers each output needs before the loop may start: the controller takes the pose,
+        # observer and controller the twist, the observer the applied thrust.
+        self._pose_pub = self.chain_publisher(PoseStamped, POSE, readers=1)
+        self._twist_pub = self.chain_publisher(TwistStamped, TWIST, readers=2)
+        self._applied_pub = self.chain_publisher(WrenchStamped, THRUST_APPLIED, readers=1)
+        self._truth_pub = self.chain_publisher(WrenchStamped, DISTURBANCE_TRUTH, readers=0)
         self._clock_pub = (
             self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS) if self._lockstep else None
         )
-        self.create_subscription(JointState, THRUST_COMMAND, self._on_command, CHAIN_QOS)
+        self.chain_subscription(JointState, THRUST_COMMAND, self._on_command)
         self.expect_input(THRUST_COMMAND)
+        self._peers: dict[str, bool] = dict.fromkeys(CONTROL_SIDE, False)
+        self._ready = False
+        self.create_subscription(
+            DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS
+        )
         self.create_service(Trigger, "~/start", self._on_start)
         self.create_timer(0.1, self._supervise, clock=self.steady)
         self._tick_timer = None
 
     # --- start -------------------------------------------------------------------------
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        waiting = self.waiting_for()
         if self._started:
             response.success, response.message = False, "already started"
+        elif waiting:
+            response.success, response.message = False, "not ready: " + "; ".join(waiting)
         else:
             self._start()
             response.success, response.message = True, f"started in {self.settings.mode} mode"
         return response
 
-    def _control_side_connected(self) -> bool:
-        if self.count_publishers(self.resolve_topic_name(THRUST_COMMAND)) < 1:
-            return False
-        return all(
-            self.count_subscribers(self.resolve_topic_name(t)) >= 1 for t in _AUTOSTART_READERS
-        )
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            peer = status.name.removeprefix("dp_hil/")
+            if peer in self._peers and status.hardware_id == self.get_namespace():
+                values = {kv.key: kv.value for kv in status.values}
+                self._peers[peer] = values.get("connected") == "True"
+
+    def waiting_for(self) -> list[str]:
+        """What keeps the loop from starting: unmatched endpoints, unconnected peers."""
+        return self.unmatched() + [f"{p} not connected" for p, ok in self._peers.items() if not ok]
 
     def _start(self) -> None:
         self._started = True
@@ -110,8 +131,6 @@ class PlantNode(DpNode[PlantSettings]):
             f"{'until stopped' if self._last_k is None else f'{self._last_k} steps'}"
         )
         self._publish_sample()
-        if not self._lockstep:
-            self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
 
     # --- the loop ----------------------------------------------------------------------
     def _stamp(self, k: int) -> int:
@@ -122,7 +141,8 @@ class PlantNode(DpNode[PlantSettings]):
         if self._clock_pub is not None:
             self._clock_pub.publish(ClockMsg(clock=ns_to_time(stamp)))
         self._command = None
-        self._published_at = time.monotonic()
+        self._published_at[self._k] = time.monotonic()
+        self._published_at.pop(self._k - 100, None)
         self._pose_pub.publish(pose_msg(self._state.eta, stamp))
         self._twist_pub.publish(twist_msg(self._state.nu, stamp))
 
@@ -137,22 +157,37 @@ class PlantNode(DpNode[PlantSettings]):
             self.get_logger().warning(f"ignored thrust command: {exc}")
             return
         stamp = stamp_ns(msg)
+        k = (stamp - self._epoch_ns) // self._period_ns
         if stamp != self._stamp(self._k):
-            if stamp < self._stamp(self._k) and not self._lockstep:
+            if k < self._k and not self._lockstep and k in self._published_at:
                 self._late_commands += 1
+                self._record_latency(k)
             return  # lockstep: a duplicate or stale sample from transient-local history
         if self._command is not None:
             return
-        self._latencies_ms.append((time.monotonic() - self._published_at) * 1e3)
+        self._record_latency(k)
         self._command = u
         if self._lockstep:
             self._advance(u)
+        elif self._tick_timer is None:
+            self._schedule_start = time.monotonic()
+            self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
+
+    def _record_latency(self, k: int) -> None:
+        sent = self._published_at.pop(k, None)
+        if sent is not None:
+            self._latencies_ms.append((time.monotonic() - sent) * 1e3)
 
     def _tick(self) -> None:
         if self._finished:
             return
+        # the tick that ends sample k is due at start + (k + 1) dt
+        due = self._schedule_start + self._k * self._dt
+        self._tick_late_ms.append((time.monotonic() - due - self._dt) * 1e3)
         if self._command is None:
             self._deadline_misses += 1
+            if len(self._missed_steps) < 20:
+                self._missed_steps.append(self._k)
             u = self._held
         else:
             u = self._command
@@ -179,10 +214,14 @@ class PlantNode(DpNode[PlantSettings]):
     def _supervise(self) -> None:
         """Autostart once connected; report a lockstep command that does not come."""
         if not self._started:
-            if self.settings.autostart and self._control_side_connected():
+            ready = not self.waiting_for()
+            if ready and self.settings.autostart:
                 self._start()
+            elif ready != self._ready:
+                self.publish_diagnostics()  # tell the launcher at once
+            self._ready = ready
             return
-        waited = time.monotonic() - self._published_at
+        waited = time.monotonic() - self._published_at.get(self._k, time.monotonic())
         if (
             self._lockstep
             and not self._finished
@@ -206,11 +245,16 @@ class PlantNode(DpNode[PlantSettings]):
         if not self._latencies_ms:
             return {}
         lat = np.asarray(self._latencies_ms)
-        return {
+        stats = {
             "latency_p50_ms": float(np.percentile(lat, 50)),
             "latency_p99_ms": float(np.percentile(lat, 99)),
             "latency_max_ms": float(lat.max()),
         }
+        if self._tick_late_ms:
+            late = np.asarray(self._tick_late_ms)
+            stats["tick_late_p99_ms"] = float(np.percentile(late, 99))
+            stats["tick_late_max_ms"] = float(late.max())
+        return stats
 
     def _summary(self) -> str:
         stats = self._latency_stats()
@@ -218,6 +262,7 @@ class PlantNode(DpNode[PlantSettings]):
         return (
             f"deadline misses {self._deadline_misses}, late {self._late_commands}, "
             f"lockstep timeouts {self._timeouts}, saturated steps {self._saturated_steps}, {lat}"
+            + (f", missed steps {self._missed_steps}" if self._missed_steps else "")
         )
 
     def health(self) -> tuple[int, str, dict[str, Any]]:
@@ -226,6 +271,7 @@ class PlantNode(DpNode[PlantSettings]):
             "step": self._k,
             "sim_time_s": f"{self._k * self._dt:.3f}",
             "started": self._started,
+            "ready": not self.waiting_for(),
             "finished": self._finished,
             "deadline_misses": self._deadline_misses,
             "late_commands": self._late_commands,
@@ -240,7 +286,8 @@ class PlantNode(DpNode[PlantSettings]):
         if self._deadline_misses or self._late_commands:
             return WARN, f"{self._deadline_misses} deadline misses", values
         if not self._started:
-            return OK, "waiting to start", values
+            waiting = self.waiting_for()
+            return OK, "waiting for " + "; ".join(waiting) if waiting else "ready", values
         return OK, "finished" if self._finished else "running", values
 
     def on_shutdown(self) -> None:

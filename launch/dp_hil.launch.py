@@ -1,0 +1,53 @@
+"""Native ROS 2 Jazzy: `ros2 launch dp_hil dp_hil.launch.py [namespace:=cs2] [params_file:=...]`.
+
+Starts the same four node executables as `dp-hil run`, with the same parameter file the
+launcher would write for the paper scenario (config/dp_hil.params.yaml, made by
+`dp-hil params config/scenarios/paper.yaml`). The plant autostarts once every node reports
+its endpoints matched. For another scenario: `dp-hil params SCENARIO --out my.yaml` and pass
+`params_file:=my.yaml`. (pip/venv users: `dp-hil run` does the same without `launch`.)
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from launch import LaunchDescription
+
+PACKAGE = "dp_hil"
+EXECUTABLES = ("plant", "observer", "controller", "allocator")
+PARAMS_FILE = "dp_hil.params.yaml"
+
+
+def generate_launch_description() -> LaunchDescription:
+    default_params = os.path.join(get_package_share_directory(PACKAGE), "config", PARAMS_FILE)
+    namespace = LaunchConfiguration("namespace")
+    params_file = LaunchConfiguration("params_file")
+    nodes = [
+        Node(
+            package=PACKAGE,
+            executable=exe,
+            name=exe,
+            namespace=namespace,
+            parameters=[params_file],
+            output="screen",
+            # every dp_hil process keeps DDS on this machine unless the user says otherwise
+            additional_env={
+                "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get(
+                    "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
+                )
+            },
+        )
+        for exe in EXECUTABLES
+    ]
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument("namespace", default_value="cs2", description="vessel namespace"),
+            DeclareLaunchArgument(
+                "params_file", default_value=default_params, description="ROS parameter file"
+            ),
+            *nodes,
+        ]
+    )

@@ -1,0 +1,46 @@
+"""DDS hygiene for every test: localhost discovery and a domain of this run only.
+
+Set here, before any test imports rclpy or starts a process, so children inherit both.
+"""
+
+import os
+import random
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# A distinct domain per run (parallel CI runs and a developer's own graph never cross-talk).
+# Fast DDS's port mapping keeps domains below 233.
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(20, 230)))
+DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])
+
+
+@pytest.fixture(scope="session")
+def domain_id() -> int:
+    return DOMAIN_ID
+
+
+NODE_PATTERN = (
+    r"dp_(plant|observer|control|allocation)\.\w+_node"
+    r"|lib/dp_hil/(plant|observer|controller|allocator)"
+)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_node_survives():
+    """After the whole run, no node process of this test run may be left (they die too)."""
+    import subprocess
+
+    yield
+    out = subprocess.run(["pgrep", "-f", NODE_PATTERN], capture_output=True, text=True)
+    mine = []
+    for pid in out.stdout.split():
+        try:
+            env = open(f"/proc/{pid}/environ", "rb").read().split(b"\0")
+        except OSError:
+            continue
+        if f"ROS_DOMAIN_ID={DOMAIN_ID}".encode() in env:
+            mine.append(int(pid))
+    for pid in mine:
+        os.kill(pid, 9)
+    assert not mine, f"node processes survived the tests: {mine}"

@@ -1,0 +1,123 @@
+"""`colcon build` gives the ros2-run layout, and an installed executable starts and answers."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from dp_hil.conversions import stamp_ns, wrench_msg
+from dp_hil.launcher import NODE_MODULES, NodeProcess, stop_nodes
+from dp_hil.qos import CHAIN_QOS
+from test.ros_helpers import private_context, spin_until
+
+pytestmark = pytest.mark.graph
+ROOT = Path(__file__).resolve().parents[1]
+COLCON = Path(sys.executable).with_name("colcon")
+
+
+@pytest.fixture(scope="module")
+def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    if not COLCON.exists():
+        pytest.fail(f"colcon is not installed beside {sys.executable} (requirements.txt has it)")
+    ws = tmp_path_factory.mktemp("ws")
+    tracked = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    for rel in tracked:
+        (ws / "src" / "dp_hil" / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / rel, ws / "src" / "dp_hil" / rel)
+    out = subprocess.run(
+        [
+            str(COLCON),
+            "build",
+            "--base-paths",
+            "src",
+            "--build-base",
+            "build",
+            "--install-base",
+            "install",
+            "--event-handlers",
+            "console_direct-",
+        ],
+        cwd=ws,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    return ws / "install"
+
+
+def test_colcon_install_has_the_ros2_run_layout(install: Path) -> None:
+    lib = install / "dp_hil" / "lib" / "dp_hil"
+    for exe in (*NODE_MODULES, "dp-hil"):
+        assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), exe
+    share = install / "dp_hil" / "share"
+    assert (share / "ament_index" / "resource_index" / "packages" / "dp_hil").is_file()
+    assert (share / "dp_hil" / "package.xml").is_file()
+    assert (share / "dp_hil" / "launch" / "dp_hil.launch.py").is_file()
+    assert (share / "dp_hil" / "config" / "dp_hil.params.yaml").is_file()
+    assert (share / "dp_hil" / "config" / "scenarios" / "paper.yaml").is_file()
+
+
+def test_installed_executable_starts_and_answers(
+    install: Path, domain_id: int, tmp_path: Path
+) -> None:
+    site = next((install / "dp_hil" / "lib").glob("python3*/site-packages"))
+    env = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(install / "dp_hil"))
+    exe = install / "dp_hil" / "lib" / "dp_hil" / "allocator"
+    log_path = tmp_path / "allocator.log"
+    log = log_path.open("w")
+    # cwd elsewhere, so the installed package is used, not the source tree
+    popen = subprocess.Popen(
+        [str(exe), "--ros-args", "-r", "__ns:=/installed"],
+        cwd=tmp_path,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    proc = NodeProcess("allocator", popen, log_path, log)
+    try:
+        with private_context(domain_id) as ctx:
+            node = Node("probe", namespace="/installed", context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            got: list[JointState] = []
+            pub = node.create_publisher(WrenchStamped, "control/wrench", CHAIN_QOS)
+            node.create_subscription(JointState, "thrust/command", got.append, CHAIN_QOS)
+            assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 30.0), proc.tail()
+            pub.publish(wrench_msg([1.0, 2.0, 0.3], 99))
+            assert spin_until(executor, lambda: len(got) > 0, 10.0), proc.tail()
+            assert stamp_ns(got[0]) == 99 and list(got[0].name)[-1] == "bow"
+            executor.shutdown()
+            node.destroy_node()
+        imported = subprocess.run(
+            [
+                str(Path(sys.executable)),
+                "-c",
+                "import dp_allocation; print(dp_allocation.__file__)",
+            ],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        assert str(site) in imported
+    finally:
+        codes = stop_nodes([proc])
+    assert codes == {"allocator": 0}, proc.log_path.read_text()

@@ -1,0 +1,140 @@
+"""Graph tests: the four nodes as real processes over Fast DDS, started and stopped for real."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from dp_hil.closed_loop import simulate
+from dp_hil.launcher import (
+    CONNECTIONS,
+    NODE_MODULES,
+    RunError,
+    ros_environment,
+    run_graph,
+    start_node,
+    stop_nodes,
+)
+from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
+from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS
+from dp_hil.scenario import load_scenario
+from dp_hil.topics import POSE
+from test.ros_helpers import private_context, spin_until
+
+pytestmark = pytest.mark.graph
+PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def test_lockstep_graph_reproduces_the_in_process_loop_and_is_deterministic(
+    tmp_path: Path, domain_id: int
+) -> None:
+    scn = load_scenario(PAPER).with_timing(duration_s=3.0)
+    runs = [
+        run_graph(scn, "lockstep", tmp_path / f"run{i}", domain_id, f"/lock{i}", progress=None)
+        for i in range(2)
+    ]
+    ref = simulate(scn)
+    for run in runs:
+        assert run.exit_codes == dict.fromkeys(NODE_MODULES, 0)
+        traj = run.trajectory
+        assert traj.t.shape == ref.t.shape == (scn.steps + 1,)
+        for name in ("eta", "nu", "d_hat", "tau_cmd", "u_cmd", "tau_applied", "d_true"):
+            np.testing.assert_allclose(
+                getattr(traj, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name
+            )
+        # nothing lost: one message per sample on every chain topic
+        n = scn.steps
+        assert run.counts["state/pose"] == run.counts["state/twist"] == n + 1
+        assert run.counts["disturbance/estimate"] == n + 1
+        assert run.counts["thrust/applied"] == run.counts["disturbance/truth"] == n
+        assert run.metrics["graph"]["lockstep_timeouts"] == 0
+    for name in ("eta", "nu", "d_hat", "u_applied"):
+        np.testing.assert_array_equal(
+            getattr(runs[0].trajectory, name), getattr(runs[1].trajectory, name)
+        )
+
+
+def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
+    tmp_path: Path, domain_id: int
+) -> None:
+    scn = load_scenario(PAPER).with_timing(rate_hz=50.0, duration_s=1000.0)
+    params_file = tmp_path / "params.yaml"
+    params_file.write_text(
+        params_yaml(params_file_data(scenario_parameters(scn, "realtime", autostart=True), "/rt"))
+    )
+    env = ros_environment(domain_id)
+    procs = [start_node(n, "/rt", params_file, env, tmp_path) for n in NODE_MODULES]
+    try:
+        with private_context(domain_id) as ctx:
+            node = Node("graph_probe", namespace="/rt", context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            stamps: list[float] = []
+            node.create_subscription(
+                CONNECTIONS[POSE][0], POSE, lambda m: stamps.append(time.monotonic()), CHAIN_QOS
+            )
+            reporters: set[str] = set()
+            node.create_subscription(
+                DiagnosticArray,
+                "/diagnostics",
+                lambda m: reporters.update(s.name for s in m.status),
+                DIAGNOSTICS_QOS,
+            )
+
+            def topics() -> dict[str, list[str]]:
+                return dict(node.get_topic_names_and_types())
+
+            expected = {
+                f"/rt/{t}": msg.__module__.split(".")[0] + "/msg/" + msg.__name__
+                for t, (msg, _, _) in CONNECTIONS.items()
+                if t != "setpoint"
+            }
+            assert spin_until(executor, lambda: expected.keys() <= topics().keys(), 30.0), topics()
+            for topic, type_name in expected.items():
+                assert topics()[topic] == [type_name]
+            assert spin_until(executor, lambda: len(stamps) > 150, 30.0)
+            window = np.array(stamps[-100:])
+            rate = (len(window) - 1) / (window[-1] - window[0])
+            assert rate == pytest.approx(50.0, rel=0.1)
+            names = {f"dp_hil/{n}" for n in NODE_MODULES}
+            assert spin_until(executor, lambda: names <= reporters, 10.0), reporters
+            executor.shutdown()
+            node.destroy_node()
+    finally:
+        codes = stop_nodes(procs)
+    assert codes == dict.fromkeys(NODE_MODULES, 0)
+    assert all(_gone(p.popen.pid) for p in procs)
+
+
+def test_a_node_that_dies_is_reported_and_the_others_are_stopped(
+    tmp_path: Path, domain_id: int
+) -> None:
+    scn = load_scenario(PAPER).with_timing(duration_s=2.0)
+    with pytest.raises(RunError, match=r"node controller exited with code 2") as err:
+        run_graph(
+            scn,
+            "lockstep",
+            tmp_path,
+            domain_id,
+            "/dies",
+            progress=None,
+            param_overrides={"controller": {"gains.K1": [0.2, 2.0, 2.0]}},
+        )
+    assert "K1 violates the closed-loop condition" in str(err.value)
+    logs = {p.stem: p.read_text() for p in (tmp_path / "logs").glob("*.log")}
+    assert set(logs) == set(NODE_MODULES)

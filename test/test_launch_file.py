@@ -1,0 +1,54 @@
+"""launch/dp_hil.launch.py names the same executables and parameter file as the launcher."""
+
+import ast
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+
+from dp_hil.launcher import NODE_MODULES
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH_FILE = ROOT / "launch" / "dp_hil.launch.py"
+
+
+def _constants() -> dict[str, object]:
+    tree = ast.parse(LAUNCH_FILE.read_text())
+    out = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Name):
+            out[node.targets[0].id] = ast.literal_eval(node.value)
+    return out
+
+
+def _console_scripts() -> dict[str, str]:
+    setup = (ROOT / "setup.py").read_text()
+    return dict(re.findall(r'"([\w-]+) = ([\w.]+):main"', setup))
+
+
+def test_launch_file_starts_the_launchers_executables_with_the_shipped_params() -> None:
+    consts = _constants()
+    assert consts["PACKAGE"] == "dp_hil"
+    assert tuple(consts["EXECUTABLES"]) == tuple(NODE_MODULES)
+    scripts = _console_scripts()
+    for exe, module in NODE_MODULES.items():
+        assert scripts[exe] == module, exe  # ros2 run dp_hil <exe> runs what dp-hil run runs
+    assert (ROOT / "config" / str(consts["PARAMS_FILE"])).is_file()
+    # setup.py installs config/*.yaml and launch/*.launch.py into share/dp_hil
+    assert (
+        '"share/" + PACKAGE + "/config", glob("config/*.yaml")' in (ROOT / "setup.py").read_text()
+    )
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("launch") is None or importlib.util.find_spec("launch_ros") is None,
+    reason="the ROS 2 'launch' package is not on PyPI; present only on a native ROS install",
+)
+def test_launch_description_builds_on_a_native_install() -> None:  # pragma: no cover
+    spec = importlib.util.spec_from_file_location("dp_hil_launch", LAUNCH_FILE)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    assert len(description.entities) == 2 + len(NODE_MODULES)

@@ -1,0 +1,269 @@
+"""Node tests: each node in this process, private rclpy context, parameter overrides, real DDS."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from dp_allocation.allocation import AllocationConfig, allocate
+from dp_allocation.allocator_node import AllocatorNode
+from dp_control.backstepping import BacksteppingConfig, control_law
+from dp_control.controller_node import ControllerNode
+from dp_hil.conversions import (
+    eta_from_pose,
+    joint_state_msg,
+    nu_from_twist,
+    pose_msg,
+    stamp_ns,
+    tau_from_wrench,
+    twist_msg,
+    wrench_msg,
+)
+from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS
+from dp_observer import observer
+from dp_observer.observer_node import ObserverNode
+from dp_plant.plant import PlantConfig, initial_state, plant_step
+from dp_plant.plant_node import PlantNode
+from test.ros_helpers import private_context, spin_until
+
+
+@pytest.fixture
+def ros(domain_id: int) -> Iterator[tuple[Any, SingleThreadedExecutor]]:
+    with private_context(domain_id) as ctx:
+        executor = SingleThreadedExecutor(context=ctx)
+        yield ctx, executor
+        executor.shutdown()
+
+
+class Probe:
+    """A test node that publishes into and listens to one namespace."""
+
+    def __init__(self, ctx: Any, executor: SingleThreadedExecutor, ns: str) -> None:
+        self.node = Node("probe", namespace=ns, context=ctx)
+        executor.add_node(self.node)
+        self.received: dict[str, list[Any]] = {}
+
+    def pub(self, msg_type: type, topic: str) -> Any:
+        return self.node.create_publisher(msg_type, topic, CHAIN_QOS)
+
+    def listen(self, msg_type: type, topic: str) -> list[Any]:
+        box: list[Any] = []
+        self.node.create_subscription(msg_type, topic, box.append, CHAIN_QOS)
+        return box
+
+    def wait_matched(self, executor: SingleThreadedExecutor, *pubs: Any) -> None:
+        assert spin_until(executor, lambda: all(p.get_subscription_count() > 0 for p in pubs))
+
+
+def _params(**values: Any) -> list[Parameter]:
+    return [Parameter(name.replace("__", "."), value=v) for name, v in values.items()]
+
+
+def test_invalid_gain_at_start_raises_naming_the_parameter(ros) -> None:
+    ctx, _ = ros
+    with pytest.raises(ValueError, match=r"K0 violates the observer condition of eq 11"):
+        ObserverNode(
+            context=ctx, namespace="/t_bad", parameter_overrides=_params(gains__K0=[0.3, 5.0, 5.0])
+        )
+
+
+def test_node_executable_exits_2_on_an_invalid_parameter() -> None:
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dp_control.controller_node",
+            "--ros-args",
+            "-p",
+            "gains.K1:=[0.2, 2.0, 2.0]",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2
+    assert (
+        "invalid parameter" in out.stderr and "K1 violates the closed-loop condition" in out.stderr
+    )
+
+
+def test_run_time_gain_change_is_validated_through_the_parameter_service(ros) -> None:
+    ctx, executor = ros
+    node = ControllerNode(context=ctx, namespace="/t_par")
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_par")
+    client = AsyncParameterClient(probe.node, "/t_par/controller")
+    assert client.wait_for_services(timeout_sec=10.0)
+
+    def set_and_wait(params: list[Parameter]) -> Any:
+        future = client.set_parameters(params)
+        assert spin_until(executor, future.done)
+        return future.result().results[0]
+
+    refused = set_and_wait(_params(gains__K2=[7.0, 0.5, 7.0]))
+    assert not refused.successful
+    assert (
+        "gains.K2" in refused.reason and "K2 violates the closed-loop condition" in refused.reason
+    )
+    assert list(node.get_parameter("gains.K2").value) == [7.0, 7.0, 7.0]
+    np.testing.assert_array_equal(np.diag(node.settings.config.K2), [7.0, 7.0, 7.0])
+
+    accepted = set_and_wait(_params(gains__K2=[8.0, 9.0, 10.0]))
+    assert accepted.successful
+    np.testing.assert_array_equal(np.diag(node.settings.config.K2), [8.0, 9.0, 10.0])
+
+    read_only = set_and_wait(_params(vessel__M=[1.0, 1.0, 1.0]))
+    assert not read_only.successful and "read-only" in read_only.reason
+    node.destroy_node()
+
+
+def test_controller_computes_eq_15_for_inputs_matched_by_stamp(ros) -> None:
+    ctx, executor = ros
+    eta_d = [10.0, 10.0, 0.0]
+    node = ControllerNode(
+        context=ctx, namespace="/t_ctl", parameter_overrides=_params(initial_setpoint=eta_d)
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_ctl")
+    pose, twist, dhat = (
+        probe.pub(PoseStamped, "state/pose"),
+        probe.pub(TwistStamped, "state/twist"),
+        probe.pub(WrenchStamped, "disturbance/estimate"),
+    )
+    out = probe.listen(WrenchStamped, "control/wrench")
+    probe.wait_matched(executor, pose, twist, dhat)
+    eta, nu, d_hat = [5.0, 5.0, 0.17], [0.1, 0.0, 0.01], [0.9, 1.1, 0.1]
+    # out of order, and an unmatched pose of another stamp in between
+    dhat.publish(wrench_msg(d_hat, 42))
+    pose.publish(pose_msg([0.0, 0.0, 0.0], 41_000))
+    pose.publish(pose_msg(eta, 42))
+    twist.publish(twist_msg(nu, 42))
+    assert spin_until(executor, lambda: len(out) >= 1)
+    assert stamp_ns(out[0]) == 42
+    expected = control_law(BacksteppingConfig(), eta_from_pose(pose_msg(eta, 0)), nu, d_hat, eta_d)
+    np.testing.assert_allclose(tau_from_wrench(out[0]), expected, rtol=1e-14)
+    node.destroy_node()
+
+
+def test_observer_estimates_each_twist_once_its_predecessors_thrust_is_known(ros) -> None:
+    ctx, executor = ros
+    node = ObserverNode(context=ctx, namespace="/t_obs")
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_obs")
+    twist, applied = (
+        probe.pub(TwistStamped, "state/twist"),
+        probe.pub(WrenchStamped, "thrust/applied"),
+    )
+    out = probe.listen(WrenchStamped, "disturbance/estimate")
+    probe.wait_matched(executor, twist, applied)
+    period = 10_000_000
+    nu0, nu1, tau0 = [0.1, 0.0, 0.0], [0.12, 0.01, 0.0], [3.0, 1.0, 0.2]
+    twist.publish(twist_msg(nu0, 0))
+    twist.publish(twist_msg(nu1, period))  # arrives before the thrust it needs
+    assert spin_until(executor, lambda: len(out) >= 1)
+    applied.publish(wrench_msg(tau0, 0))
+    assert spin_until(executor, lambda: len(out) >= 2)
+    cfg = observer.ObserverConfig()
+    q0 = observer.initial_state(cfg, nu0)
+    q1 = observer.propagate(cfg, q0, nu0, nu1, tau0, 0.01)
+    assert [stamp_ns(m) for m in out] == [0, period]
+    np.testing.assert_allclose(tau_from_wrench(out[0]), observer.estimate(cfg, q0, nu0))
+    np.testing.assert_allclose(tau_from_wrench(out[1]), observer.estimate(cfg, q1, nu1))
+    node.destroy_node()
+
+
+def test_allocator_publishes_named_thruster_forces_with_the_same_stamp(ros) -> None:
+    ctx, executor = ros
+    node = AllocatorNode(
+        context=ctx,
+        namespace="/t_alloc",
+        parameter_overrides=_params(thrusters__max_thrust_N=[4.0, 4.0, 2.0]),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_alloc")
+    wrench = probe.pub(WrenchStamped, "control/wrench")
+    out = probe.listen(JointState, "thrust/command")
+    probe.wait_matched(executor, wrench)
+    wrench.publish(wrench_msg([20.0, -3.0, 1.0], 7))
+    assert spin_until(executor, lambda: len(out) >= 1)
+    assert stamp_ns(out[0]) == 7
+    assert list(out[0].name) == ["stern_port", "stern_starboard", "bow"]
+    expected = allocate(AllocationConfig(node.settings.thrusters), [20.0, -3.0, 1.0]).u
+    np.testing.assert_allclose(out[0].effort, expected)
+    assert max(abs(np.asarray(out[0].effort)) - [4.0, 4.0, 2.0]) <= 1e-12
+
+
+def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -> None:
+    ctx, executor = ros
+    eta0 = [5.0, 5.0, 0.17]
+    node = PlantNode(
+        context=ctx,
+        namespace="/t_plant",
+        parameter_overrides=_params(
+            mode="lockstep", autostart=False, initial__eta=eta0, disturbance__d=[1.0, 1.0, 0.1]
+        ),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_plant")
+    poses = probe.listen(PoseStamped, "state/pose")
+    twists = probe.listen(TwistStamped, "state/twist")
+    probe.listen(TwistStamped, "state/twist")  # the twist has two readers: observer, controller
+    applied = probe.listen(WrenchStamped, "thrust/applied")
+    command = probe.pub(JointState, "thrust/command")
+    start = probe.node.create_client(Trigger, "plant/start")
+    assert start.wait_for_service(timeout_sec=10.0)
+    probe.wait_matched(executor, command)
+
+    def call_start() -> Any:
+        future = start.call_async(Trigger.Request())
+        assert spin_until(executor, future.done)
+        return future.result()
+
+    # the control side has not reported its endpoints matched: the plant refuses to start
+    refused = call_start()
+    assert not refused.success and "observer not connected" in refused.message
+    diag = probe.node.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+    peers = DiagnosticArray(
+        status=[
+            DiagnosticStatus(
+                name=f"dp_hil/{peer}",
+                hardware_id="/t_plant",
+                values=[KeyValue(key="connected", value="True")],
+            )
+            for peer in ("observer", "controller", "allocator")
+        ]
+    )
+    assert spin_until(executor, lambda: diag.publish(peers) or not node.waiting_for())
+    future = start.call_async(Trigger.Request())
+    assert spin_until(executor, lambda: future.done() and len(poses) >= 1)
+    assert future.result().success
+    assert stamp_ns(poses[0]) == 0
+    np.testing.assert_allclose(eta_from_pose(poses[0]), eta0, atol=1e-15)
+    # a command for another stamp does not advance the plant
+    names = ["stern_port", "stern_starboard", "bow"]
+    command.publish(joint_state_msg(names, [9.0, 9.0, 9.0], 123))
+    spin_until(executor, lambda: len(poses) >= 2, timeout_s=0.5)
+    assert len(poses) == 1
+    u = [2.0, -1.0, 0.5]
+    command.publish(joint_state_msg(names, u, 0))
+    assert spin_until(executor, lambda: len(poses) >= 2 and len(applied) >= 1)
+    expected = plant_step(
+        PlantConfig(d=np.array([1.0, 1.0, 0.1])), initial_state(eta0), u, 0.0, 0.01
+    )
+    assert stamp_ns(poses[1]) == 10_000_000 and stamp_ns(applied[0]) == 0
+    np.testing.assert_allclose(nu_from_twist(twists[1]), expected.state.nu, atol=1e-15)
+    np.testing.assert_allclose(tau_from_wrench(applied[0]), expected.tau_applied)
+    node.destroy_node()
