@@ -11,8 +11,10 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dp_hil.closed_loop import simulate
+from dp_hil.conversions import stamp_ns
 from dp_hil.launcher import (
     CONNECTIONS,
     NODE_MODULES,
@@ -23,7 +25,7 @@ from dp_hil.launcher import (
     stop_nodes,
 )
 from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
-from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS
+from dp_hil.qos import DIAGNOSTICS_QOS
 from dp_hil.scenario import load_scenario
 from dp_hil.topics import POSE
 from test.ros_helpers import private_context, spin_until
@@ -84,9 +86,14 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
             node = Node("graph_probe", namespace="/rt", context=ctx)
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)
-            stamps: list[float] = []
+            arrivals: list[tuple[float, int]] = []
+            # volatile, like `ros2 topic hz`: no transient-local history burst on matching
+            volatile = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
             node.create_subscription(
-                CONNECTIONS[POSE][0], POSE, lambda m: stamps.append(time.monotonic()), CHAIN_QOS
+                CONNECTIONS[POSE][0],
+                POSE,
+                lambda m: arrivals.append((time.monotonic(), stamp_ns(m))),
+                volatile,
             )
             reporters: set[str] = set()
             node.create_subscription(
@@ -107,10 +114,11 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
             assert spin_until(executor, lambda: expected.keys() <= topics().keys(), 30.0), topics()
             for topic, type_name in expected.items():
                 assert topics()[topic] == [type_name]
-            assert spin_until(executor, lambda: len(stamps) > 150, 30.0)
-            window = np.array(stamps[-100:])
-            rate = (len(window) - 1) / (window[-1] - window[0])
+            assert spin_until(executor, lambda: len(arrivals) > 150, 30.0)
+            window = np.array(arrivals[-100:], dtype=float)
+            rate = (len(window) - 1) / (window[-1, 0] - window[0, 0])
             assert rate == pytest.approx(50.0, rel=0.1)
+            np.testing.assert_array_equal(np.diff(window[:, 1]), 20_000_000)  # stamps: k * period
             names = {f"dp_hil/{n}" for n in NODE_MODULES}
             assert spin_until(executor, lambda: names <= reporters, 10.0), reporters
             executor.shutdown()
