@@ -75,6 +75,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         file=stream,
     )
     report(scn, result.metrics, args.json)
+    if args.compare_simulate:
+        from dp_hil.closed_loop import simulate
+
+        deviation = result.trajectory.max_deviation(simulate(scn))
+        (result.out_dir / "deviation_from_simulate.json").write_text(
+            json.dumps(deviation, indent=2) + "\n"
+        )
+        print(
+            "max |graph - in-process| per signal: "
+            + ", ".join(f"{k} {v:.3g}" for k, v in deviation.items()),
+            file=stream,
+        )
     return 0
 
 
@@ -124,6 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_run.add_argument("--namespace", default="/cs2", help="vessel namespace (default /cs2)")
     p_run.add_argument("--quiet", action="store_true", help="no progress lines")
+    p_run.add_argument(
+        "--compare-simulate",
+        action="store_true",
+        help="also run the in-process loop and print the largest deviation per signal",
+    )
     p_run.add_argument(
         "--rt-priority",
         type=int,

@@ -53,7 +53,7 @@ class ParameterBridge(Generic[T]):
         self.values: dict[str, Any] = {
             s.name: node.get_parameter(s.name).value for s in contract.specs
         }
-        self.settings: T = contract.build(self.values)
+        self.settings: T = contract.validated(self.values)
         self._pending: tuple[dict[str, Any], T] | None = None
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._apply)

@@ -37,6 +37,28 @@ class NodeContract(Generic[T]):
     def defaults(self) -> dict[str, Any]:
         return {s.name: s.default for s in self.specs}
 
+    def culprits(self, values: Mapping[str, Any]) -> list[str]:
+        """Parameters whose own value makes `values` invalid: resetting one alone fixes it."""
+        found = []
+        for spec in self.specs:
+            if values.get(spec.name, spec.default) == spec.default:
+                continue
+            try:
+                self.build({**values, spec.name: spec.default})
+            except (ValueError, TypeError):
+                continue
+            found.append(spec.name)
+        return found
+
+    def validated(self, values: Mapping[str, Any]) -> T:
+        """build(values), with the offending parameter names in front of the error."""
+        try:
+            return self.build(values)
+        except (ValueError, TypeError) as exc:
+            names = self.culprits(values)
+            prefix = f"parameter {', '.join(names)}: " if names else ""
+            raise ValueError(f"{self.node_name}: {prefix}{exc}") from exc
+
     def settings(self, overrides: Mapping[str, Any] | None = None) -> T:
         """Settings from the defaults updated with overrides (unknown names are an error)."""
         values = self.defaults()
@@ -44,4 +66,4 @@ class NodeContract(Generic[T]):
             if name not in values:
                 raise ValueError(f"{self.node_name}: unknown parameter {name!r}")
             values[name] = value
-        return self.build(values)
+        return self.validated(values)

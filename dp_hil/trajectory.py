@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from dp_hil.frames import FloatArray
+
+SIGNALS = ("t", "eta", "nu", "d_hat", "tau_cmd", "u_cmd", "u_applied", "tau_applied", "d_true")
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,24 +32,20 @@ class Trajectory:
     d_true: FloatArray
     thruster_names: tuple[str, ...]
 
+    def max_deviation(self, other: Trajectory) -> dict[str, float]:
+        """Largest absolute difference per signal (inf where the sample counts differ)."""
+        out = {}
+        for name in SIGNALS:
+            a, b = getattr(self, name), getattr(other, name)
+            same = a.shape == b.shape and a.size > 0
+            out[name] = float(np.max(np.abs(a - b))) if same else math.inf
+        return out
+
     def save_npz(self, path: str) -> None:
         np.savez(
             path,
             thruster_names=np.array(self.thruster_names),
-            **{
-                k: getattr(self, k)
-                for k in (
-                    "t",
-                    "eta",
-                    "nu",
-                    "d_hat",
-                    "tau_cmd",
-                    "u_cmd",
-                    "u_applied",
-                    "tau_applied",
-                    "d_true",
-                )
-            },
+            **{k: getattr(self, k) for k in SIGNALS},
         )
 
     @staticmethod
