@@ -95,9 +95,7 @@ def test_node_executable_exits_2_on_an_invalid_parameter() -> None:
         timeout=60,
     )
     assert out.returncode == 2
-    assert (
-        "invalid parameter" in out.stderr and "K1 violates the closed-loop condition" in out.stderr
-    )
+    assert "invalid parameter: controller: parameter gains.K1: K1 violates" in out.stderr
 
 
 def test_run_time_gain_change_is_validated_through_the_parameter_service(ros) -> None:
