@@ -8,6 +8,7 @@ initial_setpoint parameter (NaN: hold the first measured pose).
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -42,7 +43,7 @@ class ControllerNode(DpNode[ControllerSettings]):
         }
         self._last_stamp = -1
         self._computed = 0
-        self._compute_ms: list[float] = []
+        self._compute_ms: deque[float] = deque(maxlen=1000)
         self._rejected_setpoints = 0
         self._pub = self.chain_publisher(WrenchStamped, CONTROL_WRENCH)
         self.chain_subscription(PoseStamped, POSE, self._input(POSE, eta_from_pose))
@@ -104,7 +105,7 @@ class ControllerNode(DpNode[ControllerSettings]):
             "rejected_setpoints": self._rejected_setpoints,
         }
         if self._compute_ms:
-            recent = np.asarray(self._compute_ms[-1000:])
+            recent = np.asarray(self._compute_ms)
             values["compute_p50_ms"] = f"{np.percentile(recent, 50):.3f}"
             values["compute_max_ms"] = f"{recent.max():.3f}"
         if self._rejected_setpoints:

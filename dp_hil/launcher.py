@@ -280,6 +280,8 @@ def trajectory_from_samples(raw: dict[str, list[bytes]], scn: Scenario) -> Traje
     eta = np.array([poses[s] for s in stamps])
     eta[:, 2] = np.unwrap(eta[:, 2])
     tau_applied = np.array([applied.get(s, nan3) for s in steps]).reshape(-1, 3)
+    # thrust/applied carries B u_applied; per-thruster forces come back through pinv(B): exact
+    # for a square B (CS2), only the minimum-norm split for more thrusters than DOF
     b_pinv = np.linalg.pinv(scn.plant.B)
     return Trajectory(
         t=(np.array(stamps) - stamps[0]) * 1e-9,

@@ -14,6 +14,7 @@ what it applied (thrust/applied, B tau_p) and the true disturbance, both stamped
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -47,6 +48,8 @@ from dp_hil.topics import (
 )
 from dp_plant.plant import PlantConfig, initial_state, plant_step
 
+# Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
+STATS_WINDOW = 10_000
 # Nodes whose `connected` diagnostics the plant waits for before it starts the loop.
 CONTROL_SIDE = ("observer", "controller", "allocator")
 
@@ -70,8 +73,11 @@ class PlantNode(DpNode[PlantSettings]):
         self._published_at: dict[int, float] = {}  # k -> monotonic time sample k went out
         self._missed_steps: list[int] = []
         self._schedule_start = 0.0  # realtime: monotonic time of tick 0
-        self._tick_late_ms: list[float] = []
-        self._latencies_ms: list[float] = []
+        # timing figures over the last STATS_WINDOW samples (bounded: cheap in long runs)
+        self._tick_late_ms: deque[float] = deque(maxlen=STATS_WINDOW)
+        self._latencies_ms: deque[float] = deque(maxlen=STATS_WINDOW)
+        self._latency_count = 0
+        self._latency_max_ms = 0.0
         self._deadline_misses = 0
         self._late_commands = 0
         self._bad_commands = 0
@@ -176,7 +182,10 @@ class PlantNode(DpNode[PlantSettings]):
     def _record_latency(self, k: int) -> None:
         sent = self._published_at.pop(k, None)
         if sent is not None:
-            self._latencies_ms.append((time.monotonic() - sent) * 1e3)
+            latency = (time.monotonic() - sent) * 1e3
+            self._latencies_ms.append(latency)
+            self._latency_count += 1
+            self._latency_max_ms = max(self._latency_max_ms, latency)
 
     def _tick(self) -> None:
         if self._finished:
@@ -248,7 +257,7 @@ class PlantNode(DpNode[PlantSettings]):
         stats = {
             "latency_p50_ms": float(np.percentile(lat, 50)),
             "latency_p99_ms": float(np.percentile(lat, 99)),
-            "latency_max_ms": float(lat.max()),
+            "latency_max_ms": self._latency_max_ms,  # whole run
         }
         if self._tick_late_ms:
             late = np.asarray(self._tick_late_ms)
@@ -278,7 +287,7 @@ class PlantNode(DpNode[PlantSettings]):
             "bad_commands": self._bad_commands,
             "lockstep_timeouts": self._timeouts,
             "saturated_steps": self._saturated_steps,
-            "samples": len(self._latencies_ms),
+            "samples": self._latency_count,
         }
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
         if self._timeouts and self._timeout_reported_k == self._k:
