@@ -31,6 +31,7 @@ setup(
             "observer = dp_observer.observer_node:main",
             "controller = dp_control.controller_node:main",
             "allocator = dp_allocation.allocator_node:main",
+            "recorder = dp_hil.recorder_node:main",
             "dp-hil = dp_hil.cli:main",
         ],
     },

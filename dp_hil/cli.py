@@ -61,6 +61,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             namespace=args.namespace,
             progress=None if args.quiet else sys.stderr,
             rt_priority=args.rt_priority,
+            record=not args.no_record,
         )
     except RunError as exc:
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
@@ -75,6 +76,20 @@ def cmd_run(args: argparse.Namespace) -> int:
         file=stream,
     )
     report(scn, result.metrics, args.json)
+    bag = result.out_dir / "bag"
+    if not args.no_record:
+        from dp_hil.report import analyze_bag
+
+        _, bag_metrics, report_path = analyze_bag(bag, result.out_dir)
+        live = {k: v for k, v in result.metrics.items() if k != "graph"}
+        same = bag_metrics == live
+        print(
+            f"bag {bag}: metrics read back from the bag "
+            f"{'equal the live run' if same else 'DIFFER from the live run'}; report {report_path}",
+            file=stream,
+        )
+        if not same:
+            return 1
     if args.compare_simulate:
         from dp_hil.closed_loop import simulate
 
@@ -112,6 +127,68 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from dp_hil.report import analyze_bag
+
+    bag_dir = args.bag if args.bag.is_dir() else args.bag.parent
+    out = args.out or bag_dir.parent  # runs/<run>/bag -> runs/<run>/report.md, as `run` does
+    run, metrics, report_path = analyze_bag(args.bag, out, args.observer_gain)
+    if not run.complete:
+        print(
+            f"warning: {args.bag} is truncated (killed recorder?); "
+            f"`dp-hil bag repair {args.bag}` makes it complete",
+            file=sys.stderr,
+        )
+    stream = sys.stderr if args.json else sys.stdout
+    for line in summary_lines(run.name, metrics):
+        print(line, file=stream)
+    for g, est in metrics.get("observer_reestimate", {}).items():
+        print(
+            f"  offline observer K0 = {g} I: final |d_hat - d| "
+            + ", ".join(f"{v:.2e}" for v in est["abs_error_final"])
+            + f", within 1 % after {est['settling_time_1pct_s']} s",
+            file=stream,
+        )
+    print(f"report {report_path}", file=stream)
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from dp_hil.report import compare_bags
+
+    out = args.out or Path("compare")
+    metrics, path = compare_bags(args.bag_a, args.bag_b, out)
+    for key in ("final_position_error_m", "settling_time_s", "iae_position", "thrust_energy"):
+        print(f"{key:24s} A {metrics['A'][key]!s:>24}  B {metrics['B'][key]!s:>24}")
+    print(f"overlay {path}")
+    return 0
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    from dp_hil.bag import read_bag, repair
+
+    if args.action == "repair":
+        before = read_bag(args.bag)
+        if before.complete:
+            print(f"{args.bag} is complete; nothing to repair")
+            return 0
+        kept, backup = repair(args.bag)
+        times = [m.log_time for m in before.messages]
+        span = (max(times) - min(times)) * 1e-9 if times else 0.0
+        print(f"repaired {args.bag}: {kept} messages ({span:.2f} s) kept; original in {backup}")
+        return 0
+    contents = read_bag(args.bag)
+    print(
+        f"{args.bag}: {'complete' if contents.complete else 'TRUNCATED'}, "
+        f"{len(contents.messages)} messages"
+    )
+    for name, info in sorted(contents.topics.items()):
+        print(f"  {name:40s} {info.type:40s} {info.count:8d}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dp-hil", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -136,6 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_run.add_argument("--namespace", default="/cs2", help="vessel namespace (default /cs2)")
     p_run.add_argument("--quiet", action="store_true", help="no progress lines")
+    p_run.add_argument("--no-record", action="store_true", help="do not record a bag")
     p_run.add_argument(
         "--compare-simulate",
         action="store_true",
@@ -149,6 +227,27 @@ def build_parser() -> argparse.ArgumentParser:
         "scheduling; needs CAP_SYS_NICE, else the nodes warn and run normally)",
     )
     p_run.set_defaults(func=cmd_run)
+    p_ana = sub.add_parser("analyze", help="metrics, the paper's figures and report.md of a bag")
+    p_ana.add_argument("bag", type=Path)
+    p_ana.add_argument("--out", type=Path, default=None, help="default: beside the bag")
+    p_ana.add_argument("--json", action="store_true")
+    p_ana.add_argument(
+        "--observer-gain",
+        type=float,
+        action="append",
+        default=[],
+        help="re-run the observer offline with K0 = G I (repeatable)",
+    )
+    p_ana.set_defaults(func=cmd_analyze)
+    p_cmp = sub.add_parser("compare", help="overlay two recorded runs")
+    p_cmp.add_argument("bag_a", type=Path)
+    p_cmp.add_argument("bag_b", type=Path)
+    p_cmp.add_argument("--out", type=Path, default=None, help="default: ./compare")
+    p_cmp.set_defaults(func=cmd_compare)
+    p_bag = sub.add_parser("bag", help="bag tools: info, repair (a killed recorder's bag)")
+    p_bag.add_argument("action", choices=("info", "repair"))
+    p_bag.add_argument("bag", type=Path)
+    p_bag.set_defaults(func=cmd_bag)
     p_par = sub.add_parser("params", help="write the nodes' --params-file for a scenario")
     p_par.add_argument("scenario")
     p_par.add_argument("--mode", choices=("lockstep", "realtime"), default="realtime")

@@ -36,16 +36,13 @@ from std_srvs.srv import Trigger
 
 from dp_hil.conversions import (
     eta_from_pose,
-    nu_from_twist,
     pose_msg,
-    stamp_ns,
-    tau_from_wrench,
-    thrust_from_joint_state,
 )
 from dp_hil.metrics import compute_metrics
 from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
 from dp_hil.node_runtime import RT_PRIORITY_ENV
 from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
+from dp_hil.samples import trajectory_from_samples
 from dp_hil.scenario import Scenario
 from dp_hil.topics import (
     CLOCK,
@@ -67,6 +64,7 @@ NODE_MODULES = {
     "controller": "dp_control.controller_node",
     "allocator": "dp_allocation.allocator_node",
 }
+RECORDER_MODULE = "dp_hil.recorder_node"
 # topic -> (type, publishers, subscribers) the launcher must see before it starts the plant;
 # the launcher's own monitor is one of the subscribers.
 CONNECTIONS: dict[str, tuple[type, int, int]] = {
@@ -130,7 +128,7 @@ def start_node(
     cmd = [
         sys.executable,
         "-m",
-        NODE_MODULES[name],
+        NODE_MODULES.get(name, RECORDER_MODULE if name == "recorder" else name),
         "--ros-args",
         "-r",
         f"__ns:={namespace}",
@@ -175,7 +173,9 @@ def stop_nodes(procs: list[NodeProcess], timeout_s: float = STOP_TIMEOUT_S) -> d
 
 
 @dataclass
-class PlantReport:
+class NodeReport:
+    """The last diagnostics key/values one node published."""
+
     values: dict[str, str] = field(default_factory=dict)
 
     def integer(self, key: str) -> int | None:
@@ -202,7 +202,8 @@ class RunMonitor(Node):
                 self.create_subscription(
                     msg_type, topic, self._recorder(topic), CHAIN_QOS, raw=True
                 )
-        self.plant = PlantReport()
+        self.reports: dict[str, NodeReport] = {}
+        self.plant = self.report("plant")
         self.create_subscription(
             DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS
         )
@@ -214,10 +215,15 @@ class RunMonitor(Node):
         samples = self.raw[topic]
         return samples.append
 
+    def report(self, node: str) -> NodeReport:
+        return self.reports.setdefault(node, NodeReport())
+
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if status.name == "dp_hil/plant" and status.hardware_id == self.get_namespace():
-                self.plant.values = {kv.key: kv.value for kv in status.values}
+            if status.name.startswith("dp_hil/") and status.hardware_id == self.get_namespace():
+                self.report(status.name.removeprefix("dp_hil/")).values = {
+                    kv.key: kv.value for kv in status.values
+                }
 
     def publish_setpoint(self) -> None:
         self._setpoint_pub.publish(pose_msg(self._setpoint, 0))
@@ -250,55 +256,6 @@ class RunResult:
     out_dir: Path
 
 
-def _by_stamp(
-    samples: list[bytes], msg_type: type, convert: Callable[[Any], np.ndarray]
-) -> dict[int, np.ndarray]:
-    out = {}
-    for raw in samples:
-        msg = deserialize_message(raw, msg_type)
-        out[stamp_ns(msg)] = convert(msg)
-    return out
-
-
-def trajectory_from_samples(raw: dict[str, list[bytes]], scn: Scenario) -> Trajectory:
-    """Assemble the run's Trajectory from the recorded raw CDR samples, matched by stamp."""
-    names = scn.plant.thruster_names
-    poses = _by_stamp(raw[POSE], PoseStamped, eta_from_pose)
-    stamps = sorted(poses)
-    if not stamps:
-        raise RunError("no state samples were received")
-    twists = _by_stamp(raw[TWIST], TwistStamped, nu_from_twist)
-    estimates = _by_stamp(raw[DISTURBANCE_ESTIMATE], WrenchStamped, tau_from_wrench)
-    wrenches = _by_stamp(raw[CONTROL_WRENCH], WrenchStamped, tau_from_wrench)
-    commands = _by_stamp(
-        raw[THRUST_COMMAND], JointState, lambda m: thrust_from_joint_state(m, names)
-    )
-    applied = _by_stamp(raw[THRUST_APPLIED], WrenchStamped, tau_from_wrench)
-    truth = _by_stamp(raw[DISTURBANCE_TRUTH], WrenchStamped, tau_from_wrench)
-    nan3 = np.full(3, np.nan)
-    steps = stamps[:-1]
-    eta = np.array([poses[s] for s in stamps])
-    eta[:, 2] = np.unwrap(eta[:, 2])
-    tau_applied = np.array([applied.get(s, nan3) for s in steps]).reshape(-1, 3)
-    # thrust/applied carries B u_applied; per-thruster forces come back through pinv(B): exact
-    # for a square B (CS2), only the minimum-norm split for more thrusters than DOF
-    b_pinv = np.linalg.pinv(scn.plant.B)
-    return Trajectory(
-        t=(np.array(stamps) - stamps[0]) * 1e-9,
-        eta=eta,
-        nu=np.array([twists.get(s, nan3) for s in stamps]),
-        d_hat=np.array([estimates.get(s, nan3) for s in stamps]),
-        tau_cmd=np.array([wrenches.get(s, nan3) for s in steps]).reshape(-1, 3),
-        u_cmd=np.array([commands.get(s, np.full(len(names), np.nan)) for s in steps]).reshape(
-            -1, len(names)
-        ),
-        u_applied=(tau_applied @ b_pinv.T).reshape(-1, len(names)),
-        tau_applied=tau_applied,
-        d_true=np.array([truth.get(s, nan3) for s in steps]).reshape(-1, 3),
-        thruster_names=names,
-    )
-
-
 def default_out_dir(scn: Scenario, mode: str) -> Path:
     return Path("runs") / f"{scn.name}-{mode}-{datetime.now():%Y%m%d-%H%M%S}"
 
@@ -321,6 +278,19 @@ class _StopFlag:
             signal.signal(sig, handler)
 
 
+def expected_counts(steps: int) -> dict[str, int]:
+    """Messages per chain topic in a complete run of `steps` samples (states 0..N)."""
+    return {
+        POSE: steps + 1,
+        TWIST: steps + 1,
+        DISTURBANCE_ESTIMATE: steps + 1,
+        CONTROL_WRENCH: steps,
+        THRUST_COMMAND: steps,
+        THRUST_APPLIED: steps,
+        DISTURBANCE_TRUTH: steps,
+    }
+
+
 def run_graph(
     scn: Scenario,
     mode: str = "lockstep",
@@ -332,42 +302,58 @@ def run_graph(
     stall_timeout_s: float = 20.0,
     param_overrides: dict[str, dict[str, Any]] | None = None,
     rt_priority: int = 0,
+    record: bool = True,
 ) -> RunResult:
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
     param_overrides: per-node parameter values applied on top of the scenario's.
+    record: also run the recorder (started first, stopped last) into <out>/bag.
     """
     out = out_dir or default_out_dir(scn, mode)
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     lockstep = mode == "lockstep"
+    ns = namespace if namespace.startswith("/") else "/" + namespace
     params = scenario_parameters(scn, mode)
     for node, values in (param_overrides or {}).items():
         params[node].update(values)
+    run_info = {"scenario": scn.name, "mode": mode, "namespace": ns, "parameters": params}
+    names = list(NODE_MODULES)
+    if record:
+        params = {
+            **params,
+            "recorder": {
+                "output": str(out / "bag"),
+                "topics": [""],
+                "flush_period_s": 0.5,
+                "run_info": params_yaml(run_info),
+            },
+        }
+        names.insert(0, "recorder")  # up first, so nothing is published before it listens
     params_file = out / "params.yaml"
-    params_file.write_text(params_yaml(params_file_data(params, namespace, use_sim_time=lockstep)))
+    params_file.write_text(params_yaml(params_file_data(params, ns, use_sim_time=lockstep)))
     env = ros_environment(domain_id, rt_priority if not lockstep else 0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
+    need = expected_counts(scn.steps)
 
     context = Context()
     rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
-    procs: list[NodeProcess] = []
+    procs: dict[str, NodeProcess] = {}
     codes: dict[str, int] = {}
     try:
         with _StopFlag() as stop:
-            monitor_ns = namespace if namespace.startswith("/") else "/" + namespace
-            monitor = RunMonitor(scn, monitor_ns, context)
+            monitor = RunMonitor(scn, ns, context)
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(monitor)
-            procs = [start_node(n, monitor_ns, params_file, env, log_dir) for n in NODE_MODULES]
+            procs = {n: start_node(n, ns, params_file, env, log_dir) for n in names}
             monitor.publish_setpoint()
 
-            def spin(check_stop: bool = True) -> None:
+            def spin() -> None:
                 executor.spin_once(timeout_sec=0.02)
-                if check_stop and stop.requested:
+                if stop.requested:
                     raise RunError("interrupted")
-                for p in procs:
+                for p in procs.values():
                     code = p.popen.poll()
                     if code is not None:
                         raise RunError(
@@ -375,47 +361,72 @@ def run_graph(
                             f"its log {p.log_path}:\n{p.tail()}"
                         )
 
+            def wait(
+                what: str, done: Callable[[], bool], until: float, detail: Callable[[], str]
+            ) -> None:
+                while not done():
+                    if time.monotonic() > until:
+                        raise RunError(f"{what}: {detail()}")
+                    spin()
+
             deadline = time.monotonic() + connect_timeout_s
-            while missing := monitor.missing_connections(lockstep):
-                if time.monotonic() > deadline:
-                    raise RunError(
-                        f"graph not connected after {connect_timeout_s:.0f} s: "
-                        + "; ".join(missing)
-                    )
-                spin()
-            # graph visible; now every writer/reader pair must be matched (the plant knows)
-            while monitor.plant.values.get("ready") != "True":
-                if time.monotonic() > deadline:
-                    raise RunError(
-                        f"graph not connected after {connect_timeout_s:.0f} s: plant reports "
-                        f"{monitor.plant.values or 'nothing'}"
-                    )
-                spin()
+            wait(
+                f"graph not connected after {connect_timeout_s:.0f} s",
+                lambda: not monitor.missing_connections(lockstep),
+                deadline,
+                lambda: "; ".join(monitor.missing_connections(lockstep)),
+            )
+            # visible in the graph is not matched: every node reports its own endpoints
+            wait(
+                f"graph not connected after {connect_timeout_s:.0f} s",
+                lambda: monitor.plant.values.get("ready") == "True",
+                deadline,
+                lambda: f"plant reports {monitor.plant.values or 'nothing'}",
+            )
+            if record:
+                topics = {f"{ns}/{t}" for t in need} | ({CLOCK} if lockstep else set())
+                wait(
+                    f"recorder not subscribed after {connect_timeout_s:.0f} s",
+                    lambda: (
+                        topics
+                        <= set(monitor.report("recorder").values.get("recording", "").split(","))
+                    ),
+                    deadline,
+                    lambda: f"recorder reports {monitor.report('recorder').values}",
+                )
             future = monitor.start_client.call_async(Trigger.Request())
-            while not future.done():
-                spin()
+            wait(
+                "plant/start did not answer",
+                future.done,
+                time.monotonic() + 10.0,
+                lambda: "no response",
+            )
             response = future.result()
             if response is None or not response.success:
                 raise RunError(f"plant refused to start: {getattr(response, 'message', None)}")
             run_start = time.monotonic()
-            _wait_for_end(monitor, scn, spin, progress, lockstep, run_start, stall_timeout_s)
+            _wait_for_end(monitor, scn, need, spin, progress, lockstep, run_start, stall_timeout_s)
             run_wall = time.monotonic() - run_start
-            # the plant's last diagnostics carry its latency and deadline figures
-            report_deadline = time.monotonic() + 2.5
-            while monitor.plant.values.get("finished") != "True":
-                if time.monotonic() > report_deadline:
-                    break
+            # last diagnostics: the plant's latency figures, the recorder's counts
+            settle = time.monotonic() + 3.0
+            while time.monotonic() < settle and not (
+                monitor.plant.values.get("finished") == "True"
+                and (not record or _recorder_has(monitor, ns, need))
+            ):
                 spin()
-            codes = stop_nodes(procs)
-            procs = []
+            recorder = procs.pop("recorder", None)
+            codes = stop_nodes(list(procs.values()))
+            if recorder is not None:
+                codes.update(stop_nodes([recorder]))
+            procs = {}
     finally:
         if procs:
-            codes = stop_nodes(procs)
+            codes.update(stop_nodes(list(procs.values())))
         rclpy.try_shutdown(context=context)
     failed = {name: code for name, code in codes.items() if code != 0}
     if failed:
         raise RunError(f"nodes did not exit cleanly: {failed} (logs in {log_dir})")
-    traj = trajectory_from_samples(monitor.raw, scn)
+    traj = trajectory_from_samples(monitor.raw, scn.plant.thruster_names, scn.plant.B)
     metrics = compute_metrics(traj, scn.eta_d)
     sim_time = float(traj.t[-1])
     metrics["graph"] = {
@@ -437,9 +448,15 @@ def run_graph(
     return RunResult(traj, metrics, codes, metrics["graph"]["messages"], run_wall, out)
 
 
+def _recorder_has(monitor: RunMonitor, ns: str, need: dict[str, int]) -> bool:
+    values = monitor.report("recorder").values
+    return all(int(values.get(f"count[{ns}/{t}]", "0")) >= c for t, c in need.items())
+
+
 def _wait_for_end(
     monitor: RunMonitor,
     scn: Scenario,
+    need: dict[str, int],
     spin: Callable[[], None],
     progress: TextIO | None,
     lockstep: bool,
@@ -447,16 +464,6 @@ def _wait_for_end(
     stall_timeout_s: float,
 ) -> None:
     """Spin until every chain topic holds the whole run (states 0..N, controls 0..N-1)."""
-    n = scn.steps
-    need = {
-        POSE: n + 1,
-        TWIST: n + 1,
-        DISTURBANCE_ESTIMATE: n + 1,
-        CONTROL_WRENCH: n,
-        THRUST_COMMAND: n,
-        THRUST_APPLIED: n,
-        DISTURBANCE_TRUTH: n,
-    }
     last_count, last_change, last_print = -1, time.monotonic(), 0.0
     while any(len(monitor.raw[t]) < count for t, count in need.items()):
         spin()

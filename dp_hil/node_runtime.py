@@ -174,8 +174,8 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     try:
         while not stop["requested"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        node.on_shutdown()
     finally:
+        node.on_shutdown()  # also after an exception: the recorder must close its bag
         executor.remove_node(node)
         node.destroy_node()
         rclpy.try_shutdown()

@@ -1,0 +1,139 @@
+"""Analysis of recorded runs: bag -> trajectory, metrics, the paper's figures, report.md.
+
+A bag is read by topic name and type (never by file position). The run's parameters come from
+the bag's MCAP metadata record "dp_hil" (written by `dp-hil run`); a bag recorded any other way
+is analysed with the CS2/paper defaults and the setpoint found on its `setpoint` topic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from geometry_msgs.msg import PoseStamped
+from rclpy.serialization import deserialize_message
+
+from dp_hil.bag import BagContents, read_bag
+from dp_hil.conversions import eta_from_pose
+from dp_hil.frames import FloatArray
+from dp_hil.metrics import compute_metrics
+from dp_hil.node_params import CONTROLLER, OBSERVER, PLANT
+from dp_hil.samples import trajectory_from_samples
+from dp_hil.topics import POSE, SETPOINT
+from dp_hil.trajectory import Trajectory
+from dp_observer import observer
+from dp_plant.vessel import VesselModel
+
+
+@dataclass
+class RecordedRun:
+    bag: Path
+    name: str
+    mode: str
+    namespace: str
+    params: dict[str, dict[str, Any]]
+    trajectory: Trajectory
+    eta_d: FloatArray
+    counts: dict[str, int]
+    complete: bool
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def model(self) -> VesselModel:
+        s = OBSERVER.settings(self.params.get("observer"))
+        return s.config.model if s.config is not None else VesselModel()
+
+    def metrics(self) -> dict[str, Any]:
+        return compute_metrics(self.trajectory, self.eta_d)
+
+
+def _namespace(contents: BagContents, info: dict[str, Any]) -> str:
+    if info.get("namespace"):
+        return str(info["namespace"]).rstrip("/")
+    poses = [t for t in contents.topics if t.endswith("/" + POSE)]
+    if len(poses) != 1:
+        raise ValueError(f"cannot tell the vessel namespace: topics ending in {POSE}: {poses}")
+    return poses[0][: -len("/" + POSE)]
+
+
+def load_run(bag: Path) -> RecordedRun:
+    """Read a bag directory (or .mcap file) recorded from a dp_hil graph."""
+    contents = read_bag(bag)
+    info = yaml.safe_load(contents.metadata.get("dp_hil", {}).get("run_info", "") or "") or {}
+    ns = _namespace(contents, info)
+    params: dict[str, dict[str, Any]] = info.get("parameters", {})
+    plant = PLANT.settings(params.get("plant"))
+    raw: dict[str, list[bytes]] = {}
+    for m in contents.messages:
+        if m.topic.startswith(ns + "/"):
+            raw.setdefault(m.topic[len(ns) + 1 :], []).append(m.data)
+    for topic in (
+        "state/twist",
+        "disturbance/estimate",
+        "control/wrench",
+        "thrust/command",
+        "thrust/applied",
+        "disturbance/truth",
+    ):
+        raw.setdefault(topic, [])
+    if not raw.get(POSE):
+        raise ValueError(f"{bag}: no {ns}/{POSE} messages: nothing to analyse")
+    traj = trajectory_from_samples(raw, plant.config.thruster_names, plant.config.B)
+    setpoints = raw.get(SETPOINT, [])
+    if setpoints:
+        eta_d = eta_from_pose(deserialize_message(setpoints[-1], PoseStamped))
+    else:
+        sp = CONTROLLER.settings(params.get("controller")).initial_setpoint
+        eta_d = sp if sp is not None else traj.eta[0]
+    return RecordedRun(
+        bag=bag,
+        name=str(info.get("scenario", bag.name)),
+        mode=str(info.get("mode", "unknown")),
+        namespace=ns,
+        params=params,
+        trajectory=traj,
+        eta_d=np.asarray(eta_d, float),
+        counts={t: i.count for t, i in contents.topics.items()},
+        complete=contents.complete,
+        info=info,
+    )
+
+
+def reestimate(run: RecordedRun, K0: FloatArray) -> FloatArray:
+    """d_hat the observer core would have produced with gain K0 on this run's nu and thrust.
+
+    Uses the recorded state/twist and thrust/applied (eq 24), exactly as the node does.
+    """
+    cfg = observer.ObserverConfig(np.asarray(K0, float), run.model, closed_loop_bound=False)
+    traj = run.trajectory
+    q = observer.initial_state(cfg, traj.nu[0])
+    out = np.zeros_like(traj.nu)
+    out[0] = observer.estimate(cfg, q, traj.nu[0])
+    for k in range(len(traj.tau_applied)):
+        dt = float(traj.t[k + 1] - traj.t[k])
+        q = observer.propagate(cfg, q, traj.nu[k], traj.nu[k + 1], traj.tau_applied[k], dt)
+        out[k + 1] = observer.estimate(cfg, q, traj.nu[k + 1])
+    return out
+
+
+def estimate_metrics(t: FloatArray, d_hat: FloatArray, d_true: FloatArray) -> dict[str, Any]:
+    """Final error and the time after which |d_hat - d| stays within 1 % of |d| (per run)."""
+    n = min(len(d_hat), len(d_true))
+    err = np.linalg.norm(d_hat[:n] - d_true[:n], axis=1)
+    band = 0.01 * max(float(np.linalg.norm(d_true[n - 1])), 1e-9)
+    outside = np.flatnonzero(err > band)
+    settle = (
+        None
+        if outside.size and outside[-1] == n - 1
+        else (float(t[outside[-1] + 1]) if outside.size else float(t[0]))
+    )
+    return {
+        "dhat_final": [float(v) for v in d_hat[-1]],
+        "abs_error_final": [float(v) for v in np.abs(d_hat[n - 1] - d_true[n - 1])],
+        "settling_time_1pct_s": settle,
+        "max_abs_error": float(err.max()) if n else math.nan,
+    }

@@ -1,0 +1,331 @@
+"""rosbag2-compatible MCAP bags: write raw CDR, read (also a killed recorder's file), repair.
+
+Layout, as rosbag2's MCAP storage writes it: a directory with metadata.yaml and <name>_0.mcap;
+MCAP profile "ros2", one schema per type ("ros2msg" definition text), one channel per topic with
+metadata offered_qos_profiles and topic_type_hash, messages encoded "cdr".
+
+Crash safety: the mcap writer holds the current chunk in memory; BagWriter closes a chunk and
+flushes the file at least every `flush_period_s`, so a SIGKILL loses at most that much. The
+truncation-tolerant reader returns every message of the complete chunks; `repair` rewrites such
+a file as a complete, indexed MCAP (the original kept beside it) and writes metadata.yaml.
+No rclpy here: bags are read and repaired on machines without ROS.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+from rosbags.typesys import Stores, get_typestore
+
+METADATA_FILE = "metadata.yaml"
+ROSBAG2_VERSION = 9
+FLUSH_PERIOD_S = 0.5
+CHUNK_SIZE = 256 * 1024
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+# QoS dictionary as rosbag2 (metadata version 9) writes offered_qos_profiles.
+QosDict = dict[str, Any]
+_DURATION_UNSET = {"sec": 2147483647, "nsec": 4294967295}
+
+
+def qos_dict(reliability: str, durability: str, depth: int, history: str = "keep_last") -> QosDict:
+    return {
+        "history": history,
+        "depth": depth,
+        "reliability": reliability,
+        "durability": durability,
+        "deadline": dict(_DURATION_UNSET),
+        "lifespan": dict(_DURATION_UNSET),
+        "liveliness": "automatic",
+        "liveliness_lease_duration": dict(_DURATION_UNSET),
+        "avoid_ros_namespace_conventions": False,
+    }
+
+
+def message_definition(msg_type: str) -> str:
+    """The ros2msg schema text (the type and all it depends on) rosbag2 stores for msg_type."""
+    text, _ = _TYPESTORE.generate_msgdef(msg_type, ros_version=2)
+    return text
+
+
+def type_hash(msg_type: str) -> str:
+    return _TYPESTORE.hash_rihs01(msg_type)
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str
+    qos: list[QosDict]
+    type_hash: str
+    count: int = 0
+
+
+@dataclass
+class BagMessage:
+    topic: str
+    type: str
+    log_time: int  # ns, when the recorder received it
+    publish_time: int  # ns, when the publisher sent it (source timestamp)
+    data: bytes  # CDR
+
+
+def mcap_path(bag_dir: Path) -> Path:
+    files = sorted(bag_dir.glob("*.mcap"))
+    if not files:
+        raise ValueError(f"{bag_dir}: no .mcap file in the bag directory")
+    return files[0]
+
+
+class BagWriter:
+    """Append raw CDR messages to a new rosbag2 directory; close() writes the summary."""
+
+    def __init__(
+        self,
+        bag_dir: Path,
+        flush_period_s: float = FLUSH_PERIOD_S,
+        metadata: Mapping[str, Mapping[str, str]] | None = None,
+    ) -> None:
+        if bag_dir.exists() and any(bag_dir.iterdir()):
+            raise ValueError(f"{bag_dir}: bag directory exists and is not empty; not overwriting")
+        bag_dir.mkdir(parents=True, exist_ok=True)
+        self.bag_dir = bag_dir
+        self.path = bag_dir / f"{bag_dir.name}_0.mcap"
+        self._file: BinaryIO = self.path.open("wb")
+        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self._writer.start(profile="ros2", library="dp_hil")
+        for name, data in (metadata or {}).items():
+            self._writer.add_metadata(name, dict(data))
+        self._flush_period_s = flush_period_s
+        self._last_flush = time.monotonic()
+        self.topics: dict[str, TopicInfo] = {}
+        self._channels: dict[str, int] = {}
+        self._schemas: dict[str, int] = {}
+        self.start_ns: int | None = None
+        self.end_ns = 0
+        self.flushes = 0
+        self._closed = False
+
+    def add_topic(self, name: str, msg_type: str, qos: list[QosDict], hash_: str = "") -> None:
+        if name in self.topics:
+            return
+        if msg_type not in self._schemas:
+            self._schemas[msg_type] = self._writer.register_schema(
+                msg_type, "ros2msg", message_definition(msg_type).encode()
+            )
+        hash_ = hash_ or type_hash(msg_type)
+        self._channels[name] = self._writer.register_channel(
+            name,
+            "cdr",
+            self._schemas[msg_type],
+            {
+                "offered_qos_profiles": yaml.safe_dump(qos, sort_keys=False),
+                "topic_type_hash": hash_,
+            },
+        )
+        self.topics[name] = TopicInfo(name, msg_type, qos, hash_)
+
+    def write(
+        self, topic: str, data: bytes, log_time: int, publish_time: int | None = None
+    ) -> None:
+        self._writer.add_message(
+            self._channels[topic],
+            log_time,
+            data,
+            publish_time if publish_time is not None else log_time,
+        )
+        self.topics[topic].count += 1
+        self.start_ns = log_time if self.start_ns is None else min(self.start_ns, log_time)
+        self.end_ns = max(self.end_ns, log_time)
+        self.maybe_flush()
+
+    def maybe_flush(self, now: float | None = None) -> None:
+        """Close the open chunk and flush the file if the last flush is flush_period_s old."""
+        now = time.monotonic() if now is None else now
+        if now - self._last_flush >= self._flush_period_s:
+            self._writer.flush()
+            self._last_flush = now
+            self.flushes += 1
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.finish()
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._file.close()
+        write_metadata(
+            self.bag_dir,
+            self.path.name,
+            list(self.topics.values()),
+            self.start_ns or 0,
+            self.end_ns,
+        )
+
+
+def write_metadata(
+    bag_dir: Path, file_name: str, topics: Sequence[TopicInfo], start_ns: int, end_ns: int
+) -> None:
+    """metadata.yaml in rosbag2's format (version 9), as `ros2 bag info` and rosbags read it."""
+    count = sum(t.count for t in topics)
+    duration = max(0, end_ns - start_ns)
+    info = {
+        "rosbag2_bagfile_information": {
+            "version": ROSBAG2_VERSION,
+            "storage_identifier": "mcap",
+            "relative_file_paths": [file_name],
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start_ns},
+            "message_count": count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.type,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": t.qos,
+                        "type_description_hash": t.type_hash,
+                    },
+                    "message_count": t.count,
+                }
+                for t in topics
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "files": [
+                {
+                    "path": file_name,
+                    "starting_time": {"nanoseconds_since_epoch": start_ns},
+                    "duration": {"nanoseconds": duration},
+                    "message_count": count,
+                }
+            ],
+            "custom_data": None,
+            "ros_distro": "jazzy",
+        }
+    }
+    tmp = bag_dir / (METADATA_FILE + ".tmp")
+    tmp.write_text(yaml.safe_dump(info, sort_keys=False))
+    tmp.replace(bag_dir / METADATA_FILE)
+
+
+@dataclass
+class BagContents:
+    """What a (possibly truncated) bag file holds."""
+
+    topics: dict[str, TopicInfo]
+    messages: list[BagMessage]
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    complete: bool = True  # False: no MCAP footer, the writer was killed (repair it)
+
+    def by_topic(self, topic: str) -> list[BagMessage]:
+        return [m for m in self.messages if m.topic == topic]
+
+
+def read_bag(bag: Path) -> BagContents:
+    """Every message of a bag directory or .mcap file, in file order; tolerant of truncation."""
+    path = mcap_path(bag) if bag.is_dir() else bag
+    schemas: dict[int, str] = {}
+    channels: dict[int, TopicInfo] = {}
+    topics: dict[str, TopicInfo] = {}
+    messages: list[BagMessage] = []
+    metadata: dict[str, dict[str, str]] = {}
+    complete = False
+    with path.open("rb") as f:
+        try:
+            for record in StreamReader(f).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel) and record.id not in channels:
+                    qos = yaml.safe_load(record.metadata.get("offered_qos_profiles", "[]")) or []
+                    info = topics.setdefault(
+                        record.topic,
+                        TopicInfo(
+                            record.topic,
+                            schemas.get(record.schema_id, ""),
+                            qos,
+                            record.metadata.get("topic_type_hash", ""),
+                        ),
+                    )
+                    channels[record.id] = info
+                elif isinstance(record, Message):
+                    info = channels[record.channel_id]
+                    info.count += 1
+                    messages.append(
+                        BagMessage(
+                            info.name,
+                            info.type,
+                            record.log_time,
+                            record.publish_time,
+                            bytes(record.data),
+                        )
+                    )
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Footer):
+                    complete = True
+        except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
+            # a killed writer: the file ends inside a record; keep what came before it
+            if not messages and not topics:
+                raise ValueError(f"{path}: not a readable MCAP file ({exc})") from exc
+    return BagContents(topics, messages, metadata, complete)
+
+
+def repair(bag_dir: Path) -> tuple[int, Path]:
+    """Rewrite a killed recorder's bag as a complete, indexed MCAP and write metadata.yaml.
+
+    The original file is kept as <name>.mcap.orig. Returns (messages kept, backup path).
+    """
+    path = mcap_path(bag_dir)
+    contents = read_bag(path)
+    backup = path.with_name(path.name + ".orig")
+    if backup.exists():
+        raise ValueError(f"{backup} exists: this bag was repaired before")
+    path.rename(backup)
+    with path.open("wb") as f:
+        writer = Writer(f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library="dp_hil repair")
+        for name, data in contents.metadata.items():
+            writer.add_metadata(name, data)
+        schema_ids: dict[str, int] = {}
+        channel_ids: dict[str, int] = {}
+        for t in contents.topics.values():
+            if t.type not in schema_ids:
+                schema_ids[t.type] = writer.register_schema(
+                    t.type, "ros2msg", message_definition(t.type).encode()
+                )
+            channel_ids[t.name] = writer.register_channel(
+                t.name,
+                "cdr",
+                schema_ids[t.type],
+                {
+                    "offered_qos_profiles": yaml.safe_dump(t.qos, sort_keys=False),
+                    "topic_type_hash": t.type_hash or type_hash(t.type),
+                },
+            )
+        for m in sorted(contents.messages, key=lambda m: m.log_time):
+            writer.add_message(channel_ids[m.topic], m.log_time, m.data, m.publish_time)
+        writer.finish()
+    times = [m.log_time for m in contents.messages] or [0]
+    write_metadata(bag_dir, path.name, list(contents.topics.values()), min(times), max(times))
+    return len(contents.messages), backup
+
+
+def iter_messages(
+    contents: BagContents, topics: Sequence[str] | None = None
+) -> Iterator[BagMessage]:
+    wanted = set(topics) if topics else None
+    for m in contents.messages:
+        if wanted is None or m.topic in wanted:
+            yield m

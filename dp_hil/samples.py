@@ -1,0 +1,81 @@
+"""Raw CDR samples of the chain topics -> a Trajectory, matched by stamp (live run or bag)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from dp_hil.conversions import (
+    eta_from_pose,
+    nu_from_twist,
+    stamp_ns,
+    tau_from_wrench,
+    thrust_from_joint_state,
+)
+from dp_hil.frames import FloatArray
+from dp_hil.topics import (
+    CONTROL_WRENCH,
+    DISTURBANCE_ESTIMATE,
+    DISTURBANCE_TRUTH,
+    POSE,
+    THRUST_APPLIED,
+    THRUST_COMMAND,
+    TWIST,
+)
+from dp_hil.trajectory import Trajectory
+
+
+def _by_stamp(
+    samples: list[bytes], msg_type: type, convert: Callable[[Any], np.ndarray]
+) -> dict[int, np.ndarray]:
+    out = {}
+    for raw in samples:
+        msg = deserialize_message(raw, msg_type)
+        out[stamp_ns(msg)] = convert(msg)
+    return out
+
+
+def trajectory_from_samples(
+    raw: Mapping[str, Sequence[bytes]], thruster_names: tuple[str, ...], B: FloatArray
+) -> Trajectory:
+    """Assemble the run's Trajectory from the recorded raw CDR samples, matched by stamp."""
+    names = thruster_names
+    poses = _by_stamp(raw[POSE], PoseStamped, eta_from_pose)
+    stamps = sorted(poses)
+    if not stamps:
+        raise ValueError(f"no {POSE} samples: nothing to analyse")
+    twists = _by_stamp(raw[TWIST], TwistStamped, nu_from_twist)
+    estimates = _by_stamp(raw[DISTURBANCE_ESTIMATE], WrenchStamped, tau_from_wrench)
+    wrenches = _by_stamp(raw[CONTROL_WRENCH], WrenchStamped, tau_from_wrench)
+    commands = _by_stamp(
+        raw[THRUST_COMMAND], JointState, lambda m: thrust_from_joint_state(m, names)
+    )
+    applied = _by_stamp(raw[THRUST_APPLIED], WrenchStamped, tau_from_wrench)
+    truth = _by_stamp(raw[DISTURBANCE_TRUTH], WrenchStamped, tau_from_wrench)
+    nan3 = np.full(3, np.nan)
+    steps = stamps[:-1]
+    eta = np.array([poses[s] for s in stamps])
+    eta[:, 2] = np.unwrap(eta[:, 2])
+    tau_applied = np.array([applied.get(s, nan3) for s in steps]).reshape(-1, 3)
+    # thrust/applied carries B u_applied; per-thruster forces come back through pinv(B): exact
+    # for a square B (CS2), only the minimum-norm split for more thrusters than DOF
+    b_pinv = np.linalg.pinv(B)
+    return Trajectory(
+        t=(np.array(stamps) - stamps[0]) * 1e-9,
+        eta=eta,
+        nu=np.array([twists.get(s, nan3) for s in stamps]),
+        d_hat=np.array([estimates.get(s, nan3) for s in stamps]),
+        tau_cmd=np.array([wrenches.get(s, nan3) for s in steps]).reshape(-1, 3),
+        u_cmd=np.array([commands.get(s, np.full(len(names), np.nan)) for s in steps]).reshape(
+            -1, len(names)
+        ),
+        u_applied=(tau_applied @ b_pinv.T).reshape(-1, len(names)),
+        tau_applied=tau_applied,
+        d_true=np.array([truth.get(s, nan3) for s in steps]).reshape(-1, 3),
+        thruster_names=names,
+    )
