@@ -189,6 +189,19 @@ def cmd_bag(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_replay(args: argparse.Namespace) -> int:
+    import os
+
+    from dp_hil.replay import replay
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    sent = replay(
+        args.bag, args.rate, args.topics, args.clock, args.domain_id, args.wait_subscribers
+    )
+    print(f"replayed {sent} messages from {args.bag}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dp-hil", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -248,6 +261,19 @@ def build_parser() -> argparse.ArgumentParser:
     p_bag.add_argument("action", choices=("info", "repair"))
     p_bag.add_argument("bag", type=Path)
     p_bag.set_defaults(func=cmd_bag)
+    p_rep = sub.add_parser("replay", help="republish a bag with its recorded timing")
+    p_rep.add_argument("bag", type=Path)
+    p_rep.add_argument("--rate", type=float, default=1.0, help="time scale (2 = twice as fast)")
+    p_rep.add_argument("--topics", nargs="+", default=[], help="only these topics")
+    p_rep.add_argument("--clock", action="store_true", help="publish /clock from the bag time")
+    p_rep.add_argument("--domain-id", type=int, default=None)
+    p_rep.add_argument(
+        "--wait-subscribers",
+        type=int,
+        default=0,
+        help="start once every topic has this many subscribers",
+    )
+    p_rep.set_defaults(func=cmd_replay)
     p_par = sub.add_parser("params", help="write the nodes' --params-file for a scenario")
     p_par.add_argument("scenario")
     p_par.add_argument("--mode", choices=("lockstep", "realtime"), default="realtime")

@@ -22,6 +22,7 @@ FIGURES = {
     "fig4_forces.png": "Fig. 4 - ship force/torque efforts",
     "fig5_trajectory.png": "Fig. 5 - ship dynamic positioning evolution",
     "fig6_disturbance.png": "Disturbance estimate d_hat against the truth d",
+    "observer_reestimate.png": "Observer re-run offline with other gains on the recorded data",
 }
 
 

@@ -279,13 +279,14 @@ class _StopFlag:
 
 
 def expected_counts(steps: int) -> dict[str, int]:
-    """Messages per chain topic in a complete run of `steps` samples (states 0..N)."""
+    """Messages published per chain topic in a run of `steps` samples: states 0..N, and the
+    control side answers every state (also N, which the plant no longer integrates)."""
     return {
         POSE: steps + 1,
         TWIST: steps + 1,
         DISTURBANCE_ESTIMATE: steps + 1,
-        CONTROL_WRENCH: steps,
-        THRUST_COMMAND: steps,
+        CONTROL_WRENCH: steps + 1,
+        THRUST_COMMAND: steps + 1,
         THRUST_APPLIED: steps,
         DISTURBANCE_TRUTH: steps,
     }

@@ -52,7 +52,7 @@ def test_lockstep_graph_reproduces_the_in_process_loop_and_is_deterministic(
     ]
     ref = simulate(scn)
     for run in runs:
-        assert run.exit_codes == dict.fromkeys(NODE_MODULES, 0)
+        assert run.exit_codes == dict.fromkeys([*NODE_MODULES, "recorder"], 0)
         traj = run.trajectory
         assert traj.t.shape == ref.t.shape == (scn.steps + 1,)
         for name in ("eta", "nu", "d_hat", "tau_cmd", "u_cmd", "tau_applied", "d_true"):

@@ -1,0 +1,243 @@
+"""Recording: bag round trip, independent readers, analysis, crash safety, replay."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+
+from dp_hil.analysis import load_run, reestimate
+from dp_hil.bag import BagWriter, read_bag, repair, type_hash
+from dp_hil.conversions import stamp_ns, wrench_msg
+from dp_hil.launcher import RunResult, expected_counts, ros_environment, run_graph, start_node
+from dp_hil.node_params import params_file_data, params_yaml
+from dp_hil.qos import CHAIN_QOS
+from dp_hil.report import analyze_bag
+from dp_hil.scenario import load_scenario
+from test.ros_helpers import private_context, spin_until
+
+pytestmark = pytest.mark.graph
+PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> RunResult:
+    domain = int(os.environ["ROS_DOMAIN_ID"])
+    scn = load_scenario(PAPER).with_timing(duration_s=3.0)
+    return run_graph(
+        scn, "lockstep", tmp_path_factory.mktemp("rec") / "run", domain, "/rec", progress=None
+    )
+
+
+def test_bag_round_trip_gives_the_live_counts_and_metrics(recorded: RunResult) -> None:
+    run = load_run(recorded.out_dir / "bag")
+    assert run.complete and run.namespace == "/rec" and run.mode == "lockstep"
+    steps = len(recorded.trajectory.t) - 1
+    for topic, count in expected_counts(steps).items():
+        assert run.counts[f"/rec/{topic}"] == count == recorded.counts[topic], topic
+    assert run.counts["/clock"] == steps + 1  # one /clock per sample published by the plant
+    assert run.metrics() == {k: v for k, v in recorded.metrics.items() if k != "graph"}
+    np.testing.assert_array_equal(run.trajectory.eta, recorded.trajectory.eta)
+    np.testing.assert_array_equal(run.eta_d, [10.0, 10.0, 0.0])
+
+
+def test_bag_is_read_by_rosbags_and_by_the_mcap_library(recorded: RunResult) -> None:
+    bag = recorded.out_dir / "bag"
+    ours = read_bag(bag)
+    counts: dict[str, int] = {}
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        for conn, _, raw in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.topic == "/rec/state/pose" and counts[conn.topic] == 1:
+                pose = reader.deserialize(raw, conn.msgtype)
+                assert (pose.pose.position.x, pose.pose.position.y) == (5.0, 5.0)
+                assert pose.header.frame_id == "world_ned"
+    assert counts == {t: i.count for t, i in ours.topics.items()}
+    with (bag / "bag_0.mcap").open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        commands = [m for *_, m in reader.iter_decoded_messages(topics=["/rec/thrust/command"])]
+        summary = reader.get_summary()
+    assert len(commands) == counts["/rec/thrust/command"]
+    assert list(commands[0].name) == ["stern_port", "stern_starboard", "bow"]
+    channel = next(c for c in summary.channels.values() if c.topic == "/rec/state/pose")
+    assert channel.message_encoding == "cdr"
+    assert summary.schemas[channel.schema_id].encoding == "ros2msg"
+    assert channel.metadata["topic_type_hash"] == type_hash("geometry_msgs/msg/PoseStamped")
+    qos = yaml.safe_load(channel.metadata["offered_qos_profiles"])
+    assert qos[0]["reliability"] == "reliable" and qos[0]["durability"] == "transient_local"
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert meta["message_count"] == sum(counts.values())
+
+
+def test_analysis_writes_the_papers_figures_and_a_report(
+    recorded: RunResult, tmp_path: Path
+) -> None:
+    _, metrics, report = analyze_bag(recorded.out_dir / "bag", tmp_path, [2.0])
+    names = [
+        "fig2_offsets.png",
+        "fig3_velocities.png",
+        "fig4_forces.png",
+        "fig5_trajectory.png",
+        "fig6_disturbance.png",
+        "observer_reestimate.png",
+    ]
+    text = report.read_text()
+    for name in names:
+        png = tmp_path / "figures" / name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+        assert f"figures/{name}" in text
+    assert "gains.K0" in text and "final_position_error_m" in text
+    assert set(metrics["observer_reestimate"]) == {"2"}
+
+
+def test_offline_observer_with_the_recorded_gain_reproduces_the_recorded_estimate(
+    recorded: RunResult,
+) -> None:
+    run = load_run(recorded.out_dir / "bag")
+    same = reestimate(run, np.diag([5.0, 5.0, 5.0]))
+    np.testing.assert_allclose(same, run.trajectory.d_hat, rtol=0, atol=1e-12)
+    # a smaller gain converges more slowly: eq (10), d_tilde ~ exp(-K0 t)
+    slow = reestimate(run, np.diag([2.0, 2.0, 2.0]))
+    k = int(np.searchsorted(run.trajectory.t, 1.0))
+    err = lambda d: np.linalg.norm(d[k] - run.trajectory.d_true[k])  # noqa: E731
+    assert err(slow) > 5 * err(same)
+
+
+def test_killed_recorder_leaves_a_readable_bag_that_repair_completes(
+    tmp_path: Path, domain_id: int
+) -> None:
+    bag_dir = tmp_path / "bag"
+    params = tmp_path / "params.yaml"
+    params.write_text(
+        params_yaml(
+            params_file_data(
+                {
+                    "recorder": {
+                        "output": str(bag_dir),
+                        "topics": ["/crash/thrust/applied"],
+                        "flush_period_s": 0.5,
+                        "run_info": "",
+                    }
+                },
+                "/crash",
+            )
+        )
+    )
+    proc = start_node("recorder", "/crash", params, ros_environment(domain_id), tmp_path)
+    published = 0
+    try:
+        with private_context(domain_id) as ctx:
+            node = Node("crash_probe", namespace="/crash", context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            pub = node.create_publisher(WrenchStamped, "thrust/applied", CHAIN_QOS)
+            assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 30.0), proc.tail()
+            for k in range(300):  # 3 s at 100 Hz
+                pub.publish(wrench_msg([float(k), 0.0, 0.0], k))
+                published += 1
+                executor.spin_once(timeout_sec=0.0)
+                time.sleep(0.01)
+            spin_until(executor, lambda: False, 0.2)
+            os.killpg(proc.popen.pid, signal.SIGKILL)
+            proc.popen.wait(timeout=10)
+            executor.shutdown()
+            node.destroy_node()
+    finally:
+        if proc.popen.poll() is None:
+            os.killpg(proc.popen.pid, signal.SIGKILL)
+        proc.log.close()
+    assert not (bag_dir / "metadata.yaml").exists()
+    killed = read_bag(bag_dir)
+    assert not killed.complete
+    stamps = [stamp_ns(_wrench(m.data)) for m in killed.messages]
+    assert stamps == list(range(len(stamps)))  # an intact prefix, in order
+    lost = published - len(stamps)
+    assert 0 <= lost <= 100, f"lost {lost} of {published} (more than 1 s at 100 Hz)"
+    kept, backup = repair(bag_dir)
+    assert kept == len(stamps) and backup.exists()
+    repaired = read_bag(bag_dir)
+    assert repaired.complete and len(repaired.messages) == kept
+    with AnyReader([bag_dir], default_typestore=TYPESTORE) as reader:
+        assert sum(1 for _ in reader.messages()) == kept
+
+
+def _wrench(data: bytes) -> WrenchStamped:
+    from rclpy.serialization import deserialize_message
+
+    return deserialize_message(data, WrenchStamped)
+
+
+def test_replay_is_received_message_for_message_by_another_process(
+    recorded: RunResult, domain_id: int
+) -> None:
+    bag = recorded.out_dir / "bag"
+    topics = {"/rec/state/pose": PoseStamped, "/rec/thrust/command": JointState}
+    expected = {t: [m.data for m in read_bag(bag).by_topic(t)] for t in topics}
+    with private_context(domain_id) as ctx:
+        node = Node("replay_probe", context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        got: dict[str, list[bytes]] = {t: [] for t in topics}
+        volatile = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
+        for topic, msg_type in topics.items():
+            node.create_subscription(msg_type, topic, got[topic].append, volatile, raw=True)
+        replay = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "dp_hil",
+                "replay",
+                str(bag),
+                "--rate",
+                "4",
+                "--topics",
+                *topics,
+                "--wait-subscribers",
+                "1",
+                "--domain-id",
+                str(domain_id),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        try:
+            done = spin_until(
+                executor, lambda: all(len(got[t]) >= len(expected[t]) for t in topics), 60.0
+            )
+            out, _ = replay.communicate(timeout=30)
+        finally:
+            if replay.poll() is None:
+                replay.kill()
+        assert done, out
+        assert replay.returncode == 0, out
+        for topic in topics:
+            assert got[topic] == expected[topic], topic
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_bag_writer_never_overwrites(tmp_path: Path) -> None:
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "x").write_text("data")
+    with pytest.raises(ValueError, match="exists and is not empty; not overwriting"):
+        BagWriter(tmp_path / "bag")
