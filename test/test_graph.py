@@ -145,4 +145,4 @@ def test_a_node_that_dies_is_reported_and_the_others_are_stopped(
         )
     assert "K1 violates the closed-loop condition" in str(err.value)
     logs = {p.stem: p.read_text() for p in (tmp_path / "logs").glob("*.log")}
-    assert set(logs) == set(NODE_MODULES)
+    assert set(logs) == {*NODE_MODULES, "recorder"}
