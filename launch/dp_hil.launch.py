@@ -4,13 +4,15 @@ Starts the same four node executables as `dp-hil run`, with the same parameter f
 launcher would write for the paper scenario (config/dp_hil.params.yaml, made by
 `dp-hil params config/scenarios/paper.yaml`). The plant autostarts once every node reports
 its endpoints matched. For another scenario: `dp-hil params SCENARIO --out my.yaml` and pass
-`params_file:=my.yaml`. (pip/venv users: `dp-hil run` does the same without `launch`.)
+`params_file:=my.yaml`. `record:=true bag:=DIR` also starts the recorder (rosbag2 MCAP bag).
+(pip/venv users: `dp-hil run` does the same without `launch`.)
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -18,6 +20,7 @@ from launch import LaunchDescription
 
 PACKAGE = "dp_hil"
 EXECUTABLES = ("plant", "observer", "controller", "allocator")
+RECORDER = "recorder"
 PARAMS_FILE = "dp_hil.params.yaml"
 
 
@@ -25,6 +28,11 @@ def generate_launch_description() -> LaunchDescription:
     default_params = os.path.join(get_package_share_directory(PACKAGE), "config", PARAMS_FILE)
     namespace = LaunchConfiguration("namespace")
     params_file = LaunchConfiguration("params_file")
+    local_dds = {
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get(
+            "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
+        )
+    }
     nodes = [
         Node(
             package=PACKAGE,
@@ -34,20 +42,29 @@ def generate_launch_description() -> LaunchDescription:
             parameters=[params_file],
             output="screen",
             # every dp_hil process keeps DDS on this machine unless the user says otherwise
-            additional_env={
-                "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get(
-                    "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
-                )
-            },
+            additional_env=local_dds,
         )
         for exe in EXECUTABLES
     ]
+    recorder = Node(
+        package=PACKAGE,
+        executable=RECORDER,
+        name=RECORDER,
+        namespace=namespace,
+        parameters=[{"output": LaunchConfiguration("bag")}],
+        output="screen",
+        additional_env=local_dds,
+        condition=IfCondition(LaunchConfiguration("record")),
+    )
     return LaunchDescription(
         [
             DeclareLaunchArgument("namespace", default_value="cs2", description="vessel namespace"),
             DeclareLaunchArgument(
                 "params_file", default_value=default_params, description="ROS parameter file"
             ),
+            DeclareLaunchArgument("record", default_value="false", description="record a bag"),
+            DeclareLaunchArgument("bag", default_value="dp_hil_bag", description="bag directory"),
+            recorder,
             *nodes,
         ]
     )

@@ -63,7 +63,7 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_colcon_install_has_the_ros2_run_layout(install: Path) -> None:
     lib = install / "dp_hil" / "lib" / "dp_hil"
-    for exe in (*NODE_MODULES, "dp-hil"):
+    for exe in (*NODE_MODULES, "recorder", "dp-hil"):
         assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), exe
     share = install / "dp_hil" / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "dp_hil").is_file()
