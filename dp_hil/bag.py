@@ -13,7 +13,6 @@ No rclpy here: bags are read and repaired on machines without ROS.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -162,8 +161,9 @@ class BagWriter:
             return
         self._closed = True
         self._writer.finish()
+        # flush, not fsync: the threat is a dying process (the page cache survives it); an
+        # fsync of a large bag can take seconds on a busy disk and hold up the run's stop
         self._file.flush()
-        os.fsync(self._file.fileno())
         self._file.close()
         write_metadata(
             self.bag_dir,

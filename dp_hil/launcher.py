@@ -78,6 +78,7 @@ CONNECTIONS: dict[str, tuple[type, int, int]] = {
     SETPOINT: (PoseStamped, 1, 1),
 }
 STOP_TIMEOUT_S = 10.0
+RECORDER_STOP_TIMEOUT_S = 60.0
 _PR_SET_PDEATHSIG = 1
 
 
@@ -347,7 +348,12 @@ def run_graph(
             monitor = RunMonitor(scn, ns, context)
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(monitor)
-            procs = {n: start_node(n, ns, params_file, env, log_dir) for n in names}
+            # the recorder is not in the loop: normal priority, so it never competes with it
+            recorder_env = {**env, RT_PRIORITY_ENV: "0"}
+            procs = {
+                n: start_node(n, ns, params_file, recorder_env if n == "recorder" else env, log_dir)
+                for n in names
+            }
             monitor.publish_setpoint()
 
             def spin() -> None:
@@ -417,8 +423,8 @@ def run_graph(
                 spin()
             recorder = procs.pop("recorder", None)
             codes = stop_nodes(list(procs.values()))
-            if recorder is not None:
-                codes.update(stop_nodes([recorder]))
+            if recorder is not None:  # last, and it may need a moment to write the summary
+                codes.update(stop_nodes([recorder], RECORDER_STOP_TIMEOUT_S))
             procs = {}
     finally:
         if procs:
