@@ -5,11 +5,19 @@ Methods:
   but it changes the direction of the achieved force when any thruster saturates.
 - 'scale': solve, then scale the whole vector by one factor so the most loaded thruster sits at
   its limit: the achieved force keeps the demanded direction, only shorter.
+- 'qp': constrained least squares over the thruster box, min |W (B u - tau)|^2 subject to
+  |u_i| <= u_max_i, with W = diag(weights) setting priorities (e.g. [1, 1, 10]: heading first).
+  Solved exactly: the optimum of this convex problem lies on one face of the box (each thruster
+  free, at +max or at -max); for every face the free thrusters solve an unconstrained weighted
+  least-squares problem, and the best feasible face is the optimum. 3^n faces: 27 for CS2.
+  Ties (a rank-deficient face) are broken by the smallest total thrust.
 For a non-square B (more thrusters than DOF) the unsaturated solution is the minimum-norm one.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +27,9 @@ from dp_hil.frames import FloatArray
 from dp_hil.validation import one_of
 from dp_plant.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
 
-METHODS = ("clip", "scale")
+METHODS = ("clip", "scale", "qp")
+# faces of the thruster box the exact 'qp' solver enumerates (3^n); beyond this use a QP library
+MAX_QP_THRUSTERS = 8
 # B with a condition number above this is rejected: allocation would amplify noise wildly.
 MAX_CONDITION = 1e6
 
@@ -30,12 +40,24 @@ class AllocationConfig:
 
     thrusters: tuple[Thruster, ...] = CS2_THRUSTERS
     method: str = "clip"
+    weights: tuple[float, float, float] = (1.0, 1.0, 1.0)  # 'qp' priorities on X, Y, N
     B: FloatArray = field(init=False, repr=False)
     B_pinv: FloatArray = field(init=False, repr=False)
     limits: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         one_of("allocation method", self.method, METHODS)
+        w = tuple(float(x) for x in self.weights)
+        if len(w) != 3 or not all(math.isfinite(x) and x > 0.0 for x in w):
+            raise ValueError(
+                f"allocation weights must be 3 finite numbers > 0, got {self.weights!r}"
+            )
+        object.__setattr__(self, "weights", w)
+        if self.method == "qp" and len(self.thrusters) > MAX_QP_THRUSTERS:
+            raise ValueError(
+                f"allocation method 'qp' enumerates 3^n faces; {len(self.thrusters)} thrusters "
+                f"> {MAX_QP_THRUSTERS}"
+            )
         b = thrust_matrix(self.thrusters)
         if b.shape[1] < 3:
             raise ValueError(
@@ -80,6 +102,71 @@ def allocate(cfg: AllocationConfig, tau: ArrayLike) -> Allocation:
         u = u0
     elif cfg.method == "clip":
         u = saturate(u0, cfg.limits)
-    else:
+    elif cfg.method == "scale":
         u = u0 / peak
+    else:
+        u = box_least_squares(cfg.B, t, cfg.limits, np.asarray(cfg.weights))
     return Allocation(u, u0, cfg.B @ u, peak > 1.0)
+
+
+def box_least_squares(
+    B: FloatArray, tau: FloatArray, limits: FloatArray, weights: FloatArray
+) -> FloatArray:
+    """argmin |W (B u - tau)|^2 s.t. |u| <= limits, exact by enumerating the box's faces."""
+    n = B.shape[1]
+    wb, wt = weights[:, None] * B, weights * tau
+    best: tuple[float, float, FloatArray] | None = None
+    for face in itertools.product((-1, 0, 1), repeat=n):
+        fixed = np.array(face, dtype=float)
+        if np.any(np.isinf(limits[fixed != 0])):
+            continue  # an unlimited thruster is never at a bound
+        u = np.where(fixed != 0, fixed * np.where(np.isinf(limits), 0.0, limits), 0.0)
+        free = fixed == 0
+        if free.any():
+            rhs = wt - wb[:, ~free] @ u[~free]
+            u[free] = np.linalg.lstsq(wb[:, free], rhs, rcond=None)[0]
+            if np.any(np.abs(u[free]) > limits[free] * (1 + 1e-12)):
+                continue
+        residual = wb @ u - wt
+        key = (float(residual @ residual), float(np.abs(u).sum()))
+        if best is None or key < best[:2]:
+            best = (*key, u)
+    assert best is not None  # every limited thruster at a bound is always a feasible face
+    return best[2]
+
+
+@dataclass(frozen=True, eq=False)
+class Feasibility:
+    """Can the thrusters hold a steady generalized force? u needed vs limits, per thruster."""
+
+    tau: FloatArray
+    u_required: FloatArray
+    load: FloatArray  # |u_i| / u_max_i
+    feasible: bool
+
+    @property
+    def margin(self) -> float:
+        """1 - max load: the fraction of the most loaded thruster's range left over."""
+        return float(1.0 - self.load.max())
+
+    def describe(self, names: tuple[str, ...]) -> str:
+        worst = int(np.argmax(self.load))
+        verdict = "FEASIBLE" if self.feasible else "INFEASIBLE"
+        parts = ", ".join(
+            f"{n} {u:+.3f} N ({100 * lo:.0f} %)"
+            for n, u, lo in zip(names, self.u_required, self.load, strict=True)
+        )
+        return (
+            f"{verdict}: holding tau = {np.round(self.tau, 4).tolist()} needs {parts}; margin "
+            f"{100 * self.margin:.0f} % (most loaded: {names[worst]})"
+        )
+
+
+def feasibility(cfg: AllocationConfig, tau_steady: ArrayLike) -> Feasibility:
+    """Thrust needed to produce tau_steady (e.g. -d at the setpoint) against the limits."""
+    tau = np.asarray(tau_steady, dtype=float)
+    u = cfg.B_pinv @ tau
+    if not np.allclose(cfg.B @ u, tau, atol=1e-9):
+        raise ValueError(f"B cannot produce tau = {tau.tolist()} at all")
+    load = np.abs(u) / cfg.limits
+    return Feasibility(tau, u, load, bool(np.all(load <= 1.0)))

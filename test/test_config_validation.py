@@ -53,7 +53,7 @@ INVALID = [
     (lambda: PlantConfig(thrusters=CS2_THRUSTERS[:1] * 3), "thrusters: names must be unique"),
     (
         lambda: AllocationConfig(method="pseudo"),
-        r"allocation method must be one of \['clip', 'scale'\]",
+        r"allocation method must be one of \['clip', 'scale', 'qp'\]",
     ),
     (lambda: scenario_from_dict({"rate_hz": 0}), "rate_hz must be a finite number > 0, got 0"),
     (lambda: scenario_from_dict({"gains": {"K9": [1, 1, 1]}}), r"gains.K9: unknown key"),

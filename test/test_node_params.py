@@ -64,8 +64,8 @@ def test_observer_none_disables_the_observer_node() -> None:
         (PLANT, {"duration_s": -1.0}, "duration_s must be >= 0"),
         (
             ALLOCATOR,
-            {"allocation.method": "qp"},
-            r"allocation.method must be one of \[.clip., .scale.\]",
+            {"allocation.method": "pseudo"},
+            r"allocation.method must be one of \[.clip., .scale., .qp.\]",
         ),
         (CONTROLLER, {"gains.K3": [1.0]}, "controller: unknown parameter 'gains.K3'"),
     ],
