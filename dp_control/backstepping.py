@@ -1,7 +1,9 @@
 """Backstepping DP law of eq (12)-(15) with the disturbance estimate from the observer.
 
-z1 = eta - eta_d (heading wrapped), phi = -R^T(psi) K1 z1 (eq 13), z2 = nu - phi,
+z1 = eta - eta_d (heading wrapped), phi = R^T(psi) (eta_d_dot - K1 z1), z2 = nu - phi,
 tau = -K2 z2 + D nu - d_hat + M phi_dot (eq 15, the generalized force B tau_c).
+For a fixed setpoint (eta_d_dot = 0, the paper's case) phi is eq (13), -R^T K1 z1; with a moving
+reference (the reference model) the feed-forward R^T eta_d_dot keeps z1_dot = -K1 z1 + R z2.
 phi_dot is analytic: d/dt R^T = r S^T R^T, z1_dot = R nu - eta_d_dot.
 """
 
@@ -46,10 +48,13 @@ class BacksteppingConfig:
         object.__setattr__(self, "K2", k2)
 
 
-def virtual_control(K1: FloatArray, eta: ArrayLike, eta_d: ArrayLike) -> FloatArray:
-    """Virtual control, eq (13): phi = -R(psi)^T K1 z1. Body frame, shape (3,)."""
+def virtual_control(
+    K1: FloatArray, eta: ArrayLike, eta_d: ArrayLike, eta_d_dot: ArrayLike = (0.0, 0.0, 0.0)
+) -> FloatArray:
+    """Virtual control, eq (13) + feed-forward: phi = R^T (eta_d_dot - K1 z1). Body, (3,)."""
     e = np.asarray(eta, float)
-    return np.asarray(-rotation(float(e[2])).T @ K1 @ pose_error(e, eta_d))
+    v = np.asarray(eta_d_dot, float) - K1 @ pose_error(e, eta_d)
+    return np.asarray(rotation(float(e[2])).T @ v)
 
 
 def virtual_control_rate(
@@ -58,14 +63,22 @@ def virtual_control_rate(
     nu: ArrayLike,
     eta_d: ArrayLike,
     eta_d_dot: ArrayLike = (0.0, 0.0, 0.0),
+    eta_d_ddot: ArrayLike = (0.0, 0.0, 0.0),
 ) -> FloatArray:
-    """phi_dot = -(r S^T R^T) K1 z1 - R^T K1 (R nu - eta_d_dot). Body frame, shape (3,)."""
+    """phi_dot = r S^T R^T (eta_d_dot - K1 z1) + R^T (eta_d_ddot - K1 (R nu - eta_d_dot)).
+
+    Body frame, shape (3,). With eta_d_dot = eta_d_ddot = 0 this is the derivative of eq (13).
+    """
     e = np.asarray(eta, float)
     n = np.asarray(nu, float)
+    ref_dot = np.asarray(eta_d_dot, float)
     r_t = rotation(float(e[2])).T
     z1 = pose_error(e, eta_d)
-    z1_dot = r_t.T @ n - np.asarray(eta_d_dot, float)
-    return np.asarray(-float(n[2]) * (S_YAW.T @ r_t) @ K1 @ z1 - r_t @ K1 @ z1_dot)
+    z1_dot = r_t.T @ n - ref_dot
+    return np.asarray(
+        float(n[2]) * (S_YAW.T @ r_t) @ (ref_dot - K1 @ z1)
+        + r_t @ (np.asarray(eta_d_ddot, float) - K1 @ z1_dot)
+    )
 
 
 def control_law(
@@ -75,17 +88,28 @@ def control_law(
     d_hat: ArrayLike,
     eta_d: ArrayLike,
     eta_d_dot: ArrayLike = (0.0, 0.0, 0.0),
+    eta_d_ddot: ArrayLike = (0.0, 0.0, 0.0),
 ) -> FloatArray:
     """Eq (15) without B^-1: the generalized force demand tau [N, N, N m], shape (3,).
 
     Allocation to thrusters (B^-1, limits) is the allocator's job.
     """
     n = np.asarray(nu, float)
-    phi = virtual_control(cfg.K1, eta, eta_d)
-    phi_dot = virtual_control_rate(cfg.K1, eta, n, eta_d, eta_d_dot)
-    z2 = n - phi
+    phi_dot = virtual_control_rate(cfg.K1, eta, n, eta_d, eta_d_dot, eta_d_ddot)
+    z2 = velocity_error(cfg, eta, n, eta_d, eta_d_dot)
     m, d = cfg.model.M, cfg.model.D
     return np.asarray(-cfg.K2 @ z2 + d @ n - np.asarray(d_hat, float) + m @ phi_dot)
+
+
+def velocity_error(
+    cfg: BacksteppingConfig,
+    eta: ArrayLike,
+    nu: ArrayLike,
+    eta_d: ArrayLike,
+    eta_d_dot: ArrayLike = (0.0, 0.0, 0.0),
+) -> FloatArray:
+    """z2 = nu - phi, the second backstepping error. Body frame, shape (3,)."""
+    return np.asarray(np.asarray(nu, float) - virtual_control(cfg.K1, eta, eta_d, eta_d_dot))
 
 
 def convergence_rate(K0: FloatArray, cfg: BacksteppingConfig) -> float:

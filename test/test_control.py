@@ -27,11 +27,16 @@ def test_phi_dot_matches_central_difference(eta, nu, eta_d, eta_d_dot) -> None:
     eta_dot = rotation(eta[2]) @ nu  # eq (1)
     h = 1e-6
 
+    eta_d_ddot = np.array([0.05, -0.02, 0.01])
+
     def phi_at(s: float) -> np.ndarray:
-        return virtual_control(k1, eta + s * eta_dot, eta_d + s * eta_d_dot)
+        return virtual_control(
+            k1, eta + s * eta_dot, eta_d + s * eta_d_dot, eta_d_dot + s * eta_d_ddot
+        )
 
     fd = (phi_at(h) - phi_at(-h)) / (2 * h)
-    np.testing.assert_allclose(virtual_control_rate(k1, eta, nu, eta_d, eta_d_dot), fd, atol=1e-7)
+    analytic = virtual_control_rate(k1, eta, nu, eta_d, eta_d_dot, eta_d_ddot)
+    np.testing.assert_allclose(analytic, fd, atol=1e-7)
 
 
 def test_virtual_control_is_minus_rt_k1_z1() -> None:
