@@ -35,6 +35,19 @@
     gains.K1: [2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 2.0]
     gains.K2: [7.0, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 7.0]
     initial_setpoint: [10.0, 10.0, 0.0]
+    fuzzy.enabled: false
+    fuzzy.gamma_omega: 2.0
+    fuzzy.K3: 0.5
+    fuzzy.gamma_eps: 1.0
+    fuzzy.K4: 1.0
+    fuzzy.centers: [-1.0, -0.5, 0.0, 0.5, 1.0]
+    fuzzy.width: 0.5
+    fuzzy.scale: [0.5, 0.5, 0.5]
+    reference_model.enabled: false
+    reference_model.omega: [0.2, 0.2, 0.3]
+    reference_model.zeta: [1.0, 1.0, 1.0]
+    reference_model.v_max: [0.2, 0.2, 0.17453292519943295]
+    reference_model.a_max: [0.05, 0.05, 0.08726646259971647]
     use_sim_time: false
 /**/allocator:
   ros__parameters:
@@ -43,5 +56,6 @@
     thrusters.y: [-0.075, 0.075, 0.0]
     thrusters.axis: [surge, surge, sway]
     thrusters.max_thrust_N: [.inf, .inf, .inf]
+    allocation.weights: [1.0, 1.0, 1.0]
     allocation.method: clip
     use_sim_time: false

@@ -1,4 +1,4 @@
-"""Controller node: eq (12)-(15) for each stamp whose pose, twist and d_hat have all arrived.
+"""Controller node: eq (12)-(15)/(27) for each stamp whose pose, twist and d_hat have arrived.
 
 Publishes control/wrench (the generalized force demand) with the stamp of its inputs. The
 setpoint comes from the `setpoint` topic (transient-local) or, until one arrives, from the
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 
-from dp_control.backstepping import control_law
+from dp_control.controller import ControllerState, adaptive_peak, controller_step
 from dp_hil.conversions import (
     WORLD_FRAME,
     eta_from_pose,
@@ -42,6 +42,9 @@ class ControllerNode(DpNode[ControllerSettings]):
             DISTURBANCE_ESTIMATE: {},
         }
         self._last_stamp = -1
+        self._state = ControllerState()
+        self._omega_peak = 0.0
+        self._eps_peak = 0.0
         self._computed = 0
         self._compute_ms: deque[float] = deque(maxlen=1000)
         self._rejected_setpoints = 0
@@ -84,8 +87,12 @@ class ControllerNode(DpNode[ControllerSettings]):
         if self._eta_d is None:
             self._eta_d = eta.copy()
             self.get_logger().info(f"no setpoint yet: holding {np.round(eta, 4).tolist()}")
-        tau = control_law(self.settings.config, eta, nu, d_hat, self._eta_d)
-        self._pub.publish(wrench_msg(tau, stamp))
+        out, self._state = controller_step(
+            self.settings.config, self._state, stamp * 1e-9, eta, nu, d_hat, self._eta_d
+        )
+        omega, eps = adaptive_peak(self._state)
+        self._omega_peak, self._eps_peak = max(self._omega_peak, omega), max(self._eps_peak, eps)
+        self._pub.publish(wrench_msg(out.tau, stamp))
         self._compute_ms.append((time.perf_counter() - started) * 1e3)
         self._computed += 1
         self._last_stamp = stamp
@@ -103,6 +110,10 @@ class ControllerNode(DpNode[ControllerSettings]):
             "computed": self._computed,
             "setpoint": "none" if self._eta_d is None else np.round(self._eta_d, 4).tolist(),
             "rejected_setpoints": self._rejected_setpoints,
+            "fuzzy": self.settings.config.fuzzy is not None,
+            "reference_model": self.settings.config.reference is not None,
+            "omega_hat_max_abs": f"{self._omega_peak:.6g}",
+            "eps_hat_max_abs": f"{self._eps_peak:.6g}",
         }
         if self._compute_ms:
             recent = np.asarray(self._compute_ms)

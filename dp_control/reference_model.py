@@ -39,7 +39,6 @@ class ReferenceModelConfig:
             object.__setattr__(self, name, v)
 
 
-
 @dataclass(frozen=True, eq=False)
 class ReferenceState:
     """eta_d, eta_d_dot, eta_d_ddot in world_ned, each (3,)."""

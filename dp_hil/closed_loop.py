@@ -2,10 +2,11 @@
 
 Per sample k, in the order the node graph does it:
   observer   d_hat_k = estimate(q_k, nu_k)                       (eq 7)
-  controller tau_k = control_law(eta_k, nu_k, d_hat_k, eta_d)     (eq 12-15)
+  controller tau_k = controller_step(eta_k, nu_k, d_hat_k, eta_d)  (eq 12-15, 27; reference)
   allocator  u_k = allocate(tau_k)                                (B^-1, limits)
   plant      u_applied = sat(u_k), tau_applied = B u_applied       (eq 22, 4), integrate to k+1
-  observer   q_k+1 = propagate(q_k, nu_k, nu_k+1, tau_applied)     (eq 24; = eq 8 unsaturated)
+  observer   q_k+1 = propagate(q_k, nu_k, nu_k+1, tau)              (tau applied: eq 24;
+                                                                   commanded tau_k: eq 8)
 The graph in lockstep mode must reproduce this sample for sample.
 """
 
@@ -14,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from dp_allocation.allocation import allocate
-from dp_control.backstepping import control_law
+from dp_control.controller import ControllerState, adaptive_peak, controller_step
 from dp_hil.scenario import Scenario
 from dp_hil.trajectory import Trajectory
 from dp_observer import observer
@@ -23,6 +24,11 @@ from dp_plant.plant import initial_state, plant_step
 
 def simulate(scn: Scenario) -> Trajectory:
     """Run the scenario for scn.steps samples; returns states 0..N and controls 0..N-1."""
+    return simulate_with_adaptation(scn)[0]
+
+
+def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, float]:
+    """simulate(), plus the largest |omega_hat| the fuzzy compensator reached (0 without it)."""
     n_steps, dt = scn.steps, scn.dt
     n_thr = len(scn.plant.thrusters)
     t = np.arange(n_steps + 1, dtype=float) * dt
@@ -38,20 +44,27 @@ def simulate(scn: Scenario) -> Trajectory:
     state = initial_state(scn.eta0, scn.nu0)
     obs = scn.observer
     q = observer.initial_state(obs, state.nu) if obs is not None else None
+    ctl_cfg, ctl = scn.controller_config, ControllerState()
+    omega_peak = 0.0
     for k in range(n_steps + 1):
         eta[k], nu[k] = state.eta, state.nu
         if obs is not None and q is not None:
             d_hat[k] = observer.estimate(obs, q, state.nu)
         if k == n_steps:
             break
-        tau_cmd[k] = control_law(scn.controller, state.eta, state.nu, d_hat[k], scn.eta_d)
+        out, ctl = controller_step(
+            ctl_cfg, ctl, float(t[k]), state.eta, state.nu, d_hat[k], scn.eta_d
+        )
+        omega_peak = max(omega_peak, adaptive_peak(ctl)[0])
+        tau_cmd[k] = out.tau
         u_cmd[k] = allocate(scn.allocation, tau_cmd[k]).u
         step = plant_step(scn.plant, state, u_cmd[k], float(t[k]), dt)
         u_applied[k], tau_applied[k], d_true[k] = step.u_applied, step.tau_applied, step.d
         if obs is not None and q is not None:
-            q = observer.propagate(obs, q, state.nu, step.state.nu, step.tau_applied, dt)
+            thrust = step.tau_applied if scn.observer_thrust == "applied" else tau_cmd[k]
+            q = observer.propagate(obs, q, state.nu, step.state.nu, thrust, dt)
         state = step.state
-    return Trajectory(
+    traj = Trajectory(
         t,
         eta,
         nu,
@@ -63,3 +76,4 @@ def simulate(scn: Scenario) -> Trajectory:
         d_true,
         scn.plant.thruster_names,
     )
+    return traj, omega_peak

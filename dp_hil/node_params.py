@@ -17,6 +17,9 @@ import yaml
 
 from dp_allocation.allocation import METHODS, AllocationConfig
 from dp_control.backstepping import BacksteppingConfig
+from dp_control.controller import ControllerConfig
+from dp_control.fuzzy import FuzzyConfig
+from dp_control.reference_model import ReferenceModelConfig
 from dp_hil.frames import FloatArray
 from dp_hil.params import NodeContract, ParamSpec
 from dp_hil.scenario import Scenario
@@ -173,17 +176,40 @@ OBSERVER = NodeContract(
 
 @dataclass(frozen=True, eq=False)
 class ControllerSettings:
-    config: BacksteppingConfig
+    config: ControllerConfig
     initial_setpoint: FloatArray | None  # None: hold the first measured pose
+
+
+_FUZZY_DEFAULTS = FuzzyConfig()
+_REFERENCE_DEFAULTS = ReferenceModelConfig()
 
 
 def _controller(v: Mapping[str, Any]) -> ControllerSettings:
     sp = np.asarray(v["initial_setpoint"], float)
     setpoint = None if np.all(np.isnan(sp)) else vector("initial_setpoint", sp, 3)
-    cfg = BacksteppingConfig(
+    law = BacksteppingConfig(
         np.asarray(v["gains.K1"], float), np.asarray(v["gains.K2"], float), _model(v)
     )
-    return ControllerSettings(cfg, setpoint)
+    fuzzy = (
+        FuzzyConfig(
+            **{k: v[f"fuzzy.{k}"] for k in ("gamma_omega", "K3", "gamma_eps", "K4", "width")},
+            centers=np.asarray(v["fuzzy.centers"], float),
+            scale=np.asarray(v["fuzzy.scale"], float),
+        )
+        if v["fuzzy.enabled"]
+        else None
+    )
+    reference = (
+        ReferenceModelConfig(
+            **{
+                k: np.asarray(v[f"reference_model.{k}"], float)
+                for k in ("omega", "zeta", "v_max", "a_max")
+            }
+        )
+        if v["reference_model.enabled"]
+        else None
+    )
+    return ControllerSettings(ControllerConfig(law, fuzzy, reference), setpoint)
 
 
 CONTROLLER = NodeContract(
@@ -197,6 +223,44 @@ CONTROLLER = NodeContract(
             [math.nan] * 3,
             "eta_d [x, y, psi] until a setpoint message arrives; NaN = hold first pose",
         ),
+        ParamSpec("fuzzy.enabled", False, "eq (25)-(28) saturation compensation on/off"),
+        ParamSpec(
+            "fuzzy.gamma_omega",
+            _FUZZY_DEFAULTS.gamma_omega,
+            "weight law gain, eq (26)",
+            read_only=False,
+        ),
+        ParamSpec("fuzzy.K3", _FUZZY_DEFAULTS.K3, "weight leakage, eq (26)", read_only=False),
+        ParamSpec(
+            "fuzzy.gamma_eps", _FUZZY_DEFAULTS.gamma_eps, "eps law gain, eq (28)", read_only=False
+        ),
+        ParamSpec("fuzzy.K4", _FUZZY_DEFAULTS.K4, "eps leakage, eq (28)", read_only=False),
+        ParamSpec(
+            "fuzzy.centers",
+            _FUZZY_DEFAULTS.centers.tolist(),
+            "Gaussian centres on the scaled z2 axis",
+        ),
+        ParamSpec("fuzzy.width", _FUZZY_DEFAULTS.width, "Gaussian width on the scaled axis"),
+        ParamSpec(
+            "fuzzy.scale", _FUZZY_DEFAULTS.scale.tolist(), "z2 scale per axis [m/s, m/s, rad/s]"
+        ),
+        ParamSpec("reference_model.enabled", False, "third-order setpoint filter on/off"),
+        ParamSpec(
+            "reference_model.omega",
+            _REFERENCE_DEFAULTS.omega.tolist(),
+            "natural frequency per DOF [rad/s]",
+        ),
+        ParamSpec("reference_model.zeta", _REFERENCE_DEFAULTS.zeta.tolist(), "damping per DOF"),
+        ParamSpec(
+            "reference_model.v_max",
+            _REFERENCE_DEFAULTS.v_max.tolist(),
+            "reference speed limit [m/s, m/s, rad/s]",
+        ),
+        ParamSpec(
+            "reference_model.a_max",
+            _REFERENCE_DEFAULTS.a_max.tolist(),
+            "reference acceleration limit [m/s^2, m/s^2, rad/s^2]",
+        ),
     ),
     _controller,
 )
@@ -204,7 +268,9 @@ CONTROLLER = NodeContract(
 
 def _allocator(v: Mapping[str, Any]) -> AllocationConfig:
     return AllocationConfig(
-        _thrusters(v), one_of("allocation.method", str(v["allocation.method"]), METHODS)
+        _thrusters(v),
+        one_of("allocation.method", str(v["allocation.method"]), METHODS),
+        tuple(vector("allocation.weights", v["allocation.weights"], 3)),
     )
 
 
@@ -213,9 +279,15 @@ ALLOCATOR = NodeContract(
     (
         *_thruster_specs("allocation limit (may differ from the physical one)"),
         ParamSpec(
+            "allocation.weights",
+            [1.0, 1.0, 1.0],
+            "qp priorities on X, Y, N (e.g. [1, 1, 10]: heading first)",
+            read_only=False,
+        ),
+        ParamSpec(
             "allocation.method",
             "clip",
-            "clip (eq 22 per thruster) or scale (keep direction)",
+            "clip (eq 22 per thruster), scale (keep direction) or qp (box least squares)",
             read_only=False,
         ),
     ),
@@ -282,6 +354,28 @@ def _thruster_params(thrusters: tuple[Thruster, ...]) -> dict[str, Any]:
     }
 
 
+def _fuzzy_params(cfg: FuzzyConfig | None) -> dict[str, Any]:
+    c = cfg or _FUZZY_DEFAULTS
+    return {
+        "fuzzy.enabled": cfg is not None,
+        **{f"fuzzy.{k}": float(getattr(c, k)) for k in ("gamma_omega", "K3", "gamma_eps", "K4")},
+        "fuzzy.centers": _matrix_param(c.centers),
+        "fuzzy.width": float(c.width),
+        "fuzzy.scale": _matrix_param(c.scale),
+    }
+
+
+def _reference_params(cfg: ReferenceModelConfig | None) -> dict[str, Any]:
+    c = cfg or _REFERENCE_DEFAULTS
+    return {
+        "reference_model.enabled": cfg is not None,
+        **{
+            f"reference_model.{k}": _matrix_param(getattr(c, k))
+            for k in ("omega", "zeta", "v_max", "a_max")
+        },
+    }
+
+
 def scenario_parameters(
     scn: Scenario, mode: str, autostart: bool = False
 ) -> dict[str, dict[str, Any]]:
@@ -314,16 +408,19 @@ def scenario_parameters(
             **vessel,
             "gains.K0": _matrix_param(observer_gain),
             "enabled": scn.observer is not None,
-            "thrust_source": "applied",
+            "thrust_source": scn.observer_thrust,
         },
         "controller": {
             **vessel,
             "gains.K1": _matrix_param(scn.controller.K1),
             "gains.K2": _matrix_param(scn.controller.K2),
             "initial_setpoint": _matrix_param(scn.eta_d),
+            **_fuzzy_params(scn.fuzzy),
+            **_reference_params(scn.reference),
         },
         "allocator": {
             **_thruster_params(scn.allocation.thrusters),
+            "allocation.weights": list(scn.allocation.weights),
             "allocation.method": scn.allocation.method,
         },
     }

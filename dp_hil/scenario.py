@@ -17,6 +17,9 @@ import yaml
 
 from dp_allocation.allocation import AllocationConfig
 from dp_control.backstepping import BacksteppingConfig
+from dp_control.controller import ControllerConfig
+from dp_control.fuzzy import FuzzyConfig
+from dp_control.reference_model import ReferenceModelConfig
 from dp_hil.frames import FloatArray
 from dp_hil.validation import one_of, positive, vector
 from dp_observer.observer import ObserverConfig
@@ -34,13 +37,20 @@ _SCHEMA: dict[str, Any] = {
     "vessel": {"M": None, "D": None},
     "plant": {"M": None, "D": None, "substeps": None},
     "thrusters": None,
-    "allocation": {"method": None, "thrust_limits_N": None},
+    "allocation": {"method": None, "thrust_limits_N": None, "weights": None},
     "initial": {"x": None, "y": None, "psi_deg": None, "nu": None},
     "setpoint": {"x": None, "y": None, "psi_deg": None},
     "disturbance": {"d": None},
     "gains": {"K0": None, "K1": None, "K2": None},
     "observer": None,
+    "observer_thrust": None,
+    "fuzzy": {
+        k: None
+        for k in ("enabled", "gamma_omega", "K3", "gamma_eps", "K4", "centers", "width", "scale")
+    },
+    "reference_model": {k: None for k in ("enabled", "omega", "zeta", "v_max", "a_max")},
 }
+THRUST_SOURCES = ("applied", "commanded")
 _THRUSTER_KEYS = {"name", "x", "y", "axis", "max_thrust_N"}
 
 
@@ -75,6 +85,13 @@ class Scenario:
     controller: BacksteppingConfig
     allocation: AllocationConfig
     description: str = ""
+    observer_thrust: str = "applied"  # eq (24) applied B tau_p, or eq (8) commanded B tau_c
+    fuzzy: FuzzyConfig | None = None
+    reference: ReferenceModelConfig | None = None
+
+    @property
+    def controller_config(self) -> ControllerConfig:
+        return ControllerConfig(self.controller, self.fuzzy, self.reference)
 
     @property
     def dt(self) -> float:
@@ -179,7 +196,17 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scena
         np.asarray(gains.get("K2", [7.0, 7.0, 7.0]), float),
         nominal,
     )
-    allocation = AllocationConfig(allocated, str(allocation_section.get("method", "clip")))
+    allocation = AllocationConfig(
+        allocated,
+        str(allocation_section.get("method", "clip")),
+        tuple(vector("allocation.weights", allocation_section.get("weights", [1, 1, 1]), 3)),
+    )
+    fuzzy_section = dict(data.get("fuzzy", {}))
+    fuzzy_on = bool(fuzzy_section.pop("enabled", False))
+    fuzzy = FuzzyConfig(**fuzzy_section) if fuzzy_on else None
+    ref_section = dict(data.get("reference_model", {}))
+    reference_on = bool(ref_section.pop("enabled", False))
+    reference = ReferenceModelConfig(**ref_section) if reference_on else None
     initial = data.get("initial", {})
     return Scenario(
         name=str(data.get("name", name)),
@@ -193,6 +220,11 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scena
         observer=observer,
         controller=controller,
         allocation=allocation,
+        observer_thrust=one_of(
+            "observer_thrust", str(data.get("observer_thrust", "applied")), THRUST_SOURCES
+        ),
+        fuzzy=fuzzy,
+        reference=reference,
     )
 
 

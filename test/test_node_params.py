@@ -37,7 +37,7 @@ def test_scenario_parameters_rebuild_the_scenario_configs() -> None:
     assert observer.config is not None and scn.observer is not None
     np.testing.assert_array_equal(observer.config.K0, scn.observer.K0)
     controller = CONTROLLER.settings(params["controller"])
-    np.testing.assert_array_equal(controller.config.K2, scn.controller.K2)
+    np.testing.assert_array_equal(controller.config.law.K2, scn.controller.K2)
     np.testing.assert_array_equal(controller.initial_setpoint, scn.eta_d)
     allocator = ALLOCATOR.settings(params["allocator"])
     np.testing.assert_array_equal(allocator.limits, [math.inf] * 3)

@@ -117,11 +117,11 @@ def test_run_time_gain_change_is_validated_through_the_parameter_service(ros) ->
         "gains.K2" in refused.reason and "K2 violates the closed-loop condition" in refused.reason
     )
     assert list(node.get_parameter("gains.K2").value) == [7.0, 7.0, 7.0]
-    np.testing.assert_array_equal(np.diag(node.settings.config.K2), [7.0, 7.0, 7.0])
+    np.testing.assert_array_equal(np.diag(node.settings.config.law.K2), [7.0, 7.0, 7.0])
 
     accepted = set_and_wait(_params(gains__K2=[8.0, 9.0, 10.0]))
     assert accepted.successful
-    np.testing.assert_array_equal(np.diag(node.settings.config.K2), [8.0, 9.0, 10.0])
+    np.testing.assert_array_equal(np.diag(node.settings.config.law.K2), [8.0, 9.0, 10.0])
 
     read_only = set_and_wait(_params(vessel__M=[1.0, 1.0, 1.0]))
     assert not read_only.successful and "read-only" in read_only.reason

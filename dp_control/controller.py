@@ -1,0 +1,91 @@
+"""One sample of the DP controller: reference model -> backstepping law -> fuzzy compensation.
+
+tau = -K2 z2 + D nu - d_hat + M phi_dot - omega_hat^T xi(z2) - eps_hat   (eq 27; without the
+fuzzy terms it is eq 15). The reference model (optional) turns the setpoint into eta_d(t) with
+its rates; without it eta_d is the setpoint itself. Adaptive and reference states advance by the
+time between samples (from stamps in the node), so the node and the in-process loop agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dp_control import fuzzy as fz
+from dp_control.backstepping import BacksteppingConfig, control_law, velocity_error
+from dp_control.reference_model import (
+    ReferenceModelConfig,
+    ReferenceState,
+    initial_reference,
+    reference_step,
+)
+from dp_hil.frames import FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerConfig:
+    law: BacksteppingConfig
+    fuzzy: fz.FuzzyConfig | None = None  # None: eq (15), no saturation compensation
+    reference: ReferenceModelConfig | None = None  # None: eta_d is the setpoint
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerState:
+    fuzzy: fz.FuzzyState | None = None
+    reference: ReferenceState | None = None
+    last_z2: FloatArray | None = None
+    last_t: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerOutput:
+    tau: FloatArray  # generalized force demand, (3,)
+    z2: FloatArray
+    eta_d: FloatArray
+    compensation: FloatArray  # omega_hat^T xi + eps_hat (zero without fuzzy)
+
+
+def controller_step(
+    cfg: ControllerConfig,
+    state: ControllerState,
+    t: float,
+    eta: ArrayLike,
+    nu: ArrayLike,
+    d_hat: ArrayLike,
+    setpoint: ArrayLike,
+) -> tuple[ControllerOutput, ControllerState]:
+    """The control of the sample at time t [s]; returns the output and the next state."""
+    dt = None if state.last_t is None else t - state.last_t
+    ref = state.reference
+    if cfg.reference is not None:
+        if ref is None:
+            ref = initial_reference(eta)
+        elif dt is not None and dt > 0:
+            ref = reference_step(cfg.reference, ref, setpoint, dt)
+        eta_d, eta_d_dot, eta_d_ddot = ref.eta_d, ref.eta_d_dot, ref.eta_d_ddot
+    else:
+        eta_d, eta_d_dot, eta_d_ddot = np.asarray(setpoint, float), np.zeros(3), np.zeros(3)
+    weights = state.fuzzy
+    if cfg.fuzzy is not None:
+        if weights is None:
+            weights = fz.initial_fuzzy(cfg.fuzzy)
+        elif state.last_z2 is not None and dt is not None and dt > 0:
+            weights = fz.update(cfg.fuzzy, weights, state.last_z2, dt)
+    tau = control_law(cfg.law, eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
+    z2 = velocity_error(cfg.law, eta, nu, eta_d, eta_d_dot)
+    comp = (
+        fz.compensation(cfg.fuzzy, weights, z2)
+        if cfg.fuzzy is not None and weights is not None
+        else np.zeros(3)
+    )
+    out = ControllerOutput(tau - comp, z2, np.asarray(eta_d, float), comp)
+    return out, replace(state, fuzzy=weights, reference=ref, last_z2=z2, last_t=t)
+
+
+def adaptive_peak(state: ControllerState) -> tuple[float, float]:
+    """(max |omega_hat|, max |eps_hat|) of the current adaptive state (0 without fuzzy)."""
+    if state.fuzzy is None:
+        return 0.0, 0.0
+    return float(np.abs(state.fuzzy.omega).max()), float(np.abs(state.fuzzy.eps).max())
