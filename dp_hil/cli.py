@@ -19,10 +19,17 @@ def _timing_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate-hz", type=float, default=None, help="override rate_hz [Hz]")
     p.add_argument("--json", action="store_true", help="print the metrics JSON on stdout")
     p.add_argument("--out", type=Path, default=None, help="directory for the run's artefacts")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="refuse a scenario whose steady disturbance the thrusters cannot hold",
+    )
 
 
 def _load(args: argparse.Namespace) -> Scenario:
-    return load_scenario(args.scenario).with_timing(args.duration, args.rate_hz)
+    scn = load_scenario(args.scenario).with_timing(args.duration, args.rate_hz)
+    check_feasibility(scn, getattr(args, "strict", False))
+    return scn
 
 
 def report(scn: Scenario, metrics: dict[str, Any], as_json: bool) -> None:
@@ -202,6 +209,59 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_feasibility(scn: Scenario, strict: bool) -> None:
+    """Warn (error with strict) if the steady disturbance cannot be held within the limits."""
+    from dp_allocation.allocation import feasibility
+
+    report = feasibility(scn.allocation, -scn.plant.d)
+    physical = feasibility(_physical(scn), -scn.plant.d)
+    text = report.describe(scn.allocation.thruster_names)
+    if not (report.feasible and physical.feasible):
+        if strict:
+            raise ValueError(f"steady disturbance cannot be held: {text}")
+        print(f"warning: steady disturbance cannot be held: {text}", file=sys.stderr)
+
+
+def _physical(scn: Scenario) -> Any:
+    from dp_allocation.allocation import AllocationConfig
+
+    return AllocationConfig(scn.plant.thrusters)
+
+
+def cmd_feasibility(args: argparse.Namespace) -> int:
+    from dp_allocation.allocation import feasibility
+
+    scn = load_scenario(args.scenario)
+    tau = -scn.plant.d
+    for label, cfg in (("allocation limits", scn.allocation), ("physical limits", _physical(scn))):
+        report = feasibility(cfg, tau)
+        print(f"{scn.name} ({label}): {report.describe(cfg.thruster_names)}")
+    ok = all(feasibility(c, tau).feasible for c in (scn.allocation, _physical(scn)))
+    return 0 if ok or not args.strict else 1
+
+
+def cmd_variants(args: argparse.Namespace) -> int:
+    from dp_hil.variants import graph_runner, run_in_process, table, variant_scenarios
+
+    runner = (
+        graph_runner(args.out or Path("runs") / "variants", args.domain_id)
+        if args.graph
+        else run_in_process
+    )
+    rows = []
+    for name, scn in variant_scenarios(Path(args.scenario)):
+        scn = scn.with_timing(args.duration, None)
+        rows.append((name, runner(scn)))
+        print(f"  done {name}", file=sys.stderr, flush=True)
+    text = table(rows)
+    print(text)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "variants.md").write_text(text + "\n")
+        (args.out / "variants.json").write_text(json.dumps(dict(rows), indent=2) + "\n")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dp-hil", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -274,6 +334,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="start once every topic has this many subscribers",
     )
     p_rep.set_defaults(func=cmd_replay)
+    p_fea = sub.add_parser("feasibility", help="can the thrusters hold the steady disturbance?")
+    p_fea.add_argument("scenario")
+    p_fea.add_argument("--strict", action="store_true", help="exit 1 when infeasible")
+    p_fea.set_defaults(func=cmd_feasibility)
+    p_var = sub.add_parser("variants", help="allocation x observer variants table of a scenario")
+    p_var.add_argument("scenario")
+    p_var.add_argument("--graph", action="store_true", help="through the node graph (lockstep)")
+    p_var.add_argument("--duration", type=float, default=None)
+    p_var.add_argument("--domain-id", type=int, default=None)
+    p_var.add_argument("--out", type=Path, default=None)
+    p_var.set_defaults(func=cmd_variants)
     p_par = sub.add_parser("params", help="write the nodes' --params-file for a scenario")
     p_par.add_argument("scenario")
     p_par.add_argument("--mode", choices=("lockstep", "realtime"), default="realtime")

@@ -178,6 +178,7 @@ class NodeReport:
     """The last diagnostics key/values one node published."""
 
     values: dict[str, str] = field(default_factory=dict)
+    received: int = 0
 
     def integer(self, key: str) -> int | None:
         try:
@@ -222,9 +223,9 @@ class RunMonitor(Node):
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             if status.name.startswith("dp_hil/") and status.hardware_id == self.get_namespace():
-                self.report(status.name.removeprefix("dp_hil/")).values = {
-                    kv.key: kv.value for kv in status.values
-                }
+                report = self.report(status.name.removeprefix("dp_hil/"))
+                report.values = {kv.key: kv.value for kv in status.values}
+                report.received += 1
 
     def publish_setpoint(self) -> None:
         self._setpoint_pub.publish(pose_msg(self._setpoint, 0))
@@ -416,8 +417,10 @@ def run_graph(
             run_wall = time.monotonic() - run_start
             # last diagnostics: the plant's latency figures, the recorder's counts
             settle = time.monotonic() + 3.0
+            controller_reports = monitor.report("controller").received
             while time.monotonic() < settle and not (
                 monitor.plant.values.get("finished") == "True"
+                and monitor.report("controller").received > controller_reports
                 and (not record or _recorder_has(monitor, ns, need))
             ):
                 spin()
@@ -449,6 +452,7 @@ def run_graph(
             for k in ("latency_p50_ms", "latency_p99_ms", "latency_max_ms")
         },
         "messages": {topic: len(samples) for topic, samples in monitor.raw.items()},
+        "omega_hat_max_abs": monitor.report("controller").number("omega_hat_max_abs"),
     }
     traj.save_npz(str(out / "trajectory.npz"))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

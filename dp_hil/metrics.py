@@ -30,6 +30,24 @@ def settling_time(t: FloatArray, inside: np.ndarray) -> float | None:
     return float(t[0] if outside.size == 0 else t[outside[-1] + 1])
 
 
+def overshoot(traj: Trajectory, eta_d: FloatArray) -> float:
+    """How far [m] the vessel went past the setpoint along its initial approach direction."""
+    approach = eta_d[:2] - traj.eta[0, :2]
+    norm = float(np.linalg.norm(approach))
+    if norm == 0.0:
+        return 0.0
+    beyond = (traj.eta[:, :2] - eta_d[:2]) @ (approach / norm)
+    return float(max(0.0, beyond.max()))
+
+
+def saturated_fraction(traj: Trajectory) -> float:
+    """Share of samples whose applied generalized force differs from the controller's demand."""
+    if len(traj.tau_cmd) == 0:
+        return 0.0
+    gap = np.linalg.norm(traj.tau_cmd - traj.tau_applied, axis=1)
+    return float(np.mean(gap > 1e-6 * (1.0 + np.linalg.norm(traj.tau_cmd, axis=1))))
+
+
 def compute_metrics(traj: Trajectory, eta_d: FloatArray) -> dict[str, Any]:
     pos, head = errors(traj, eta_d)
     inside = (pos < SETTLE_POSITION_M) & (head < SETTLE_HEADING_DEG)
@@ -48,6 +66,8 @@ def compute_metrics(traj: Trajectory, eta_d: FloatArray) -> dict[str, Any]:
         "dhat_final": [float(v) for v in traj.d_hat[-1]],
         "d_true_final": [float(v) for v in traj.d_true[-1]] if len(traj.d_true) else None,
         "max_position_error_m": float(pos.max()),
+        "peak_overshoot_m": overshoot(traj, eta_d),
+        "saturated_fraction": saturated_fraction(traj),
         "duration_s": float(traj.t[-1] - traj.t[0]),
         "samples": int(traj.t.size),
     }

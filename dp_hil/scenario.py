@@ -228,8 +228,8 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scena
     )
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario YAML file; a bad file is a ValueError naming the file and the key."""
+def read_scenario_data(path: str | Path) -> dict[str, Any]:
+    """The scenario file as a dict (for variants built by overriding keys)."""
     p = Path(path)
     try:
         data = yaml.safe_load(p.read_text())
@@ -237,7 +237,27 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ValueError(f"{p}: cannot read scenario: {exc.strerror}") from exc
     except yaml.YAMLError as exc:
         raise ValueError(f"{p}: not valid YAML: {exc}") from exc
+    if data is not None and not isinstance(data, dict):
+        raise ValueError(f"{p}: scenario must be a mapping, got {type(data).__name__}")
+    return data or {}
+
+
+def merged(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """data with overrides applied key by key (nested mappings merged, not replaced)."""
+    out = dict(data)
+    for key, value in overrides.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merged(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario YAML file; a bad file is a ValueError naming the file and the key."""
+    p = Path(path)
+    data = read_scenario_data(p)
     try:
-        return scenario_from_dict(data if data is not None else {}, name=p.stem)
+        return scenario_from_dict(data, name=p.stem)
     except ValueError as exc:
         raise ValueError(f"{p}: {exc}") from exc

@@ -26,12 +26,13 @@ from dp_hil.launcher import (
 )
 from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
 from dp_hil.qos import DIAGNOSTICS_QOS
-from dp_hil.scenario import load_scenario
+from dp_hil.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
 from dp_hil.topics import POSE
 from test.ros_helpers import private_context, spin_until
 
 pytestmark = pytest.mark.graph
 PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
+SATURATED = PAPER.with_name("paper_saturated.yaml")
 
 
 def _gone(pid: int) -> bool:
@@ -69,6 +70,31 @@ def test_lockstep_graph_reproduces_the_in_process_loop_and_is_deterministic(
         np.testing.assert_array_equal(
             getattr(runs[0].trajectory, name), getattr(runs[1].trajectory, name)
         )
+
+
+def test_lockstep_graph_reproduces_the_saturated_design_with_all_its_parts(
+    tmp_path: Path, domain_id: int
+) -> None:
+    # qp allocation, eq 24, fuzzy compensator and reference model: every state lives in a node
+    data = read_scenario_data(SATURATED)
+    scn = scenario_from_dict(
+        merged(
+            data,
+            {
+                "allocation": {"method": "qp"},
+                "fuzzy": {"enabled": True},
+                "reference_model": {"enabled": True},
+                "duration_s": 3.0,
+            },
+        )
+    )
+    run = run_graph(scn, "lockstep", tmp_path, domain_id, "/sat", progress=None, record=False)
+    ref = simulate(scn)
+    for name in ("eta", "nu", "d_hat", "tau_cmd", "u_cmd", "tau_applied"):
+        np.testing.assert_allclose(
+            getattr(run.trajectory, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name
+        )
+    assert run.metrics["graph"]["omega_hat_max_abs"] > 0.0
 
 
 def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(

@@ -1,0 +1,142 @@
+"""Variants of one scenario: allocation x observer/compensation, one table row each.
+
+Rows of the saturation study: allocation clip (eq 22) / scale / qp, crossed with
+  eq8        observer fed the commanded force (eq 8 used under saturation),
+  eq24       observer fed the applied force (eq 24),
+  eq24+fuzzy eq 24 with the fuzzy compensator and eps term (eq 25-28),
+  +refmodel  all of that behind the reference model.
+Run in process (exactly what the lockstep graph reproduces) or through the node graph.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dp_hil.scenario import Scenario, merged, read_scenario_data, scenario_from_dict
+from dp_hil.trajectory import Trajectory
+
+ALLOCATIONS = ("clip", "scale", "qp")
+OBSERVER_VARIANTS: dict[str, dict[str, Any]] = {
+    "eq8": {
+        "observer_thrust": "commanded",
+        "fuzzy": {"enabled": False},
+        "reference_model": {"enabled": False},
+    },
+    "eq24": {
+        "observer_thrust": "applied",
+        "fuzzy": {"enabled": False},
+        "reference_model": {"enabled": False},
+    },
+    "eq24+fuzzy": {
+        "observer_thrust": "applied",
+        "fuzzy": {"enabled": True},
+        "reference_model": {"enabled": False},
+    },
+    "+refmodel": {
+        "observer_thrust": "applied",
+        "fuzzy": {"enabled": True},
+        "reference_model": {"enabled": True},
+    },
+}
+COLUMNS = (
+    ("settling_time_s", "settle [s]"),
+    ("iae_position", "IAE [m s]"),
+    ("peak_overshoot_m", "overshoot [m]"),
+    ("final_position_error_m", "final |e| [m]"),
+    ("final_heading_error_deg", "final psi err [deg]"),
+    ("thrust_energy", "energy"),
+    ("saturated_fraction", "saturated"),
+    ("dhat_error_final", "final |d_hat - d|"),
+    ("omega_hat_max_abs", "max |omega_hat|"),
+)
+
+
+def variant_scenarios(path: Path) -> list[tuple[str, Scenario]]:
+    data = read_scenario_data(path)
+    out = []
+    for alloc in ALLOCATIONS:
+        for label, overrides in OBSERVER_VARIANTS.items():
+            name = f"{alloc}/{label}"
+            variant = merged(
+                data,
+                {
+                    **overrides,
+                    "allocation": {"method": alloc},
+                    "name": f"{data.get('name', path.stem)}[{name}]",
+                },
+            )
+            out.append((name, scenario_from_dict(variant, name=name)))
+    return out
+
+
+def not_growing(signal: np.ndarray) -> bool:
+    """Finite, and its peak over the last third is no larger than over the middle third."""
+    if not np.all(np.isfinite(signal)):
+        return False
+    n = len(signal)
+    middle, last = np.abs(signal[n // 3 : 2 * n // 3]), np.abs(signal[2 * n // 3 :])
+    return bool(last.max() <= 1.05 * middle.max() + 1e-9)
+
+
+def row_metrics(
+    metrics: dict[str, Any], traj: Trajectory, omega_peak: float | None
+) -> dict[str, Any]:
+    d_hat, d_true = np.asarray(metrics["dhat_final"]), np.asarray(metrics["d_true_final"])
+    finite = all(
+        isinstance(metrics[k], (int, float)) and math.isfinite(metrics[k])
+        for k in ("iae_position", "thrust_energy", "final_position_error_m")
+    )
+    return {
+        **metrics,
+        "dhat_error_final": float(np.linalg.norm(d_hat - d_true)),
+        "omega_hat_max_abs": omega_peak,
+        "bounded": finite
+        and not_growing(np.linalg.norm(traj.d_hat, axis=1))
+        and not_growing(np.linalg.norm(traj.tau_cmd, axis=1)),
+    }
+
+
+def run_in_process(scn: Scenario) -> dict[str, Any]:
+    from dp_hil.closed_loop import simulate_with_adaptation
+    from dp_hil.metrics import compute_metrics
+
+    traj, omega_peak = simulate_with_adaptation(scn)
+    return row_metrics(compute_metrics(traj, scn.eta_d), traj, omega_peak)
+
+
+def graph_runner(out_dir: Path, domain_id: int | None) -> Callable[[Scenario], dict[str, Any]]:
+    def run(scn: Scenario) -> dict[str, Any]:
+        from dp_hil.launcher import run_graph
+
+        safe = scn.name.replace("/", "_").replace("[", "_").replace("]", "").replace("+", "p")
+        result = run_graph(scn, "lockstep", out_dir / safe, domain_id, progress=None)
+        metrics = row_metrics(
+            result.metrics, result.trajectory, result.metrics["graph"]["omega_hat_max_abs"]
+        )
+        metrics["bag"] = str(result.out_dir / "bag")
+        return metrics
+
+    return run
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
+def table(rows: list[tuple[str, dict[str, Any]]]) -> str:
+    head = "| variant | " + " | ".join(title for _, title in COLUMNS) + " | bounded |"
+    sep = "|---" * (len(COLUMNS) + 2) + "|"
+    lines = [head, sep]
+    for name, m in rows:
+        cells = " | ".join(_cell(m.get(key)) for key, _ in COLUMNS)
+        lines.append(f"| {name} | {cells} | {'yes' if m['bounded'] else 'NO'} |")
+    return "\n".join(lines)

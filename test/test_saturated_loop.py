@@ -1,0 +1,88 @@
+"""The saturated paper case in process: what each part of the design buys, with numbers."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dp_hil.closed_loop import simulate, simulate_with_adaptation
+from dp_hil.metrics import compute_metrics
+from dp_hil.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
+from dp_hil.variants import not_growing, run_in_process, variant_scenarios
+
+SATURATED = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper_saturated.yaml"
+SMALL = SATURATED.with_name("cs2_small_thrusters.yaml")
+
+
+def _variant(**overrides):
+    return scenario_from_dict(merged(read_scenario_data(SATURATED), overrides))
+
+
+def test_direction_preserving_scaling_with_eq_24_converges() -> None:
+    scn = _variant(allocation={"method": "scale"})
+    m = compute_metrics(simulate(scn), scn.eta_d)
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 40.0
+    assert m["final_heading_error_deg"] < 1.0
+    assert np.linalg.norm(np.subtract(m["dhat_final"], m["d_true_final"])) < 1e-2
+    assert max(m["max_abs_thrust_N"].values()) <= 4.0 + 1e-12
+
+
+def test_per_thruster_clipping_loses_the_heading() -> None:
+    # eq (22) taken literally: the yaw moment is what clipping the stern pair destroys
+    scn = _variant(allocation={"method": "clip"})
+    m = compute_metrics(simulate(scn), scn.eta_d)
+    assert m["settling_time_s"] is None
+    assert m["final_heading_error_deg"] > 45.0
+    assert m["saturated_fraction"] > 0.95
+
+
+def test_eq_8_under_saturation_estimates_the_deficit_not_the_disturbance() -> None:
+    scn = _variant(allocation={"method": "scale"}, observer_thrust="commanded")
+    m = compute_metrics(simulate(scn), scn.eta_d)
+    assert np.linalg.norm(np.subtract(m["dhat_final"], m["d_true_final"])) > 10.0
+
+
+def test_every_eq_24_variant_stays_bounded_and_eq_8_winds_up() -> None:
+    # Fed the commanded force, the observer takes the saturation deficit for disturbance and
+    # the law asks for ever more: d_hat grows. Fed the applied force (eq 24) nothing grows.
+    for name, scn in variant_scenarios(SATURATED):
+        row = run_in_process(scn)
+        if name.endswith("/eq8"):
+            assert row["dhat_error_final"] > 100.0, name
+        else:
+            assert row["bounded"], name
+
+
+def test_adaptive_states_stay_bounded_in_a_long_persistently_saturated_run() -> None:
+    # the worst case for the weights: clipping keeps z2 large for the whole run
+    scn = _variant(allocation={"method": "clip"}, fuzzy={"enabled": True}).with_timing(
+        duration_s=600.0
+    )
+    traj, omega_peak = simulate_with_adaptation(scn)
+    assert np.all(np.isfinite(traj.eta)) and np.all(np.isfinite(traj.tau_cmd))
+    assert not_growing(np.linalg.norm(traj.d_hat, axis=1))
+    assert not_growing(np.linalg.norm(traj.tau_cmd, axis=1))
+    # leakage bound of the weight law: |omega_hat| <= max |z2| / K3 (z2 <= |nu| + |phi|)
+    z2_bound = (
+        np.abs(traj.nu).max()
+        + 2.0 * np.linalg.norm(traj.eta[:, :2] - scn.eta_d[:2], axis=1).max()
+        + 2.0 * np.pi
+    )
+    assert scn.fuzzy is not None and omega_peak <= z2_bound / scn.fuzzy.K3
+
+
+def test_small_thrusters_hold_the_small_disturbance() -> None:
+    scn = load_scenario(SMALL)
+    m = compute_metrics(simulate(scn), scn.eta_d)
+    assert m["settling_time_s"] is not None
+    assert max(m["max_abs_thrust_N"].values()) <= 1.5 + 1e-12
+    np.testing.assert_allclose(m["dhat_final"], [0.3, 0.3, 0.03], atol=1e-3)
+
+
+@pytest.mark.parametrize("method", ["clip", "scale", "qp"])
+def test_thrust_never_exceeds_the_physical_limits(method: str) -> None:
+    scn = _variant(allocation={"method": method}, fuzzy={"enabled": True}).with_timing(
+        duration_s=10.0
+    )
+    traj = simulate(scn)
+    assert np.all(np.abs(traj.u_applied) <= scn.plant.limits + 1e-12)
