@@ -248,10 +248,18 @@ def cmd_variants(args: argparse.Namespace) -> int:
         if args.graph
         else run_in_process
     )
+    from dp_hil.launcher import RunError
+
     rows = []
+    failed = []
     for name, scn in variant_scenarios(Path(args.scenario)):
         scn = scn.with_timing(args.duration, None)
-        rows.append((name, runner(scn)))
+        try:
+            rows.append((name, runner(scn)))
+        except RunError as exc:
+            failed.append(name)
+            print(f"  FAILED {name}: {exc}", file=sys.stderr, flush=True)
+            continue
         print(f"  done {name}", file=sys.stderr, flush=True)
     text = table(rows)
     print(text)
@@ -259,6 +267,9 @@ def cmd_variants(args: argparse.Namespace) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "variants.md").write_text(text + "\n")
         (args.out / "variants.json").write_text(json.dumps(dict(rows), indent=2) + "\n")
+    if failed:
+        print(f"variants that could not run: {failed}", file=sys.stderr)
+        return 1
     return 0
 
 

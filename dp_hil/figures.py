@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -43,27 +43,35 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
-def offsets(series: Sequence[Series], path: Path) -> Path:
-    fig, axes = _three(FIGURES[path.name], ["x - x_d [m]", "y - y_d [m]", "psi - psi_d [deg]"])
+def _per_axis(
+    series: Sequence[Series],
+    path: Path,
+    ylabels: Sequence[str],
+    values: Callable[[Trajectory, FloatArray], tuple[FloatArray, FloatArray, FloatArray]],
+) -> Path:
+    fig, axes = _three(FIGURES[path.name], ylabels)
     for label, tr, eta_d in series:
-        heading = (tr.eta[:, 2] - eta_d[2] + math.pi) % (2 * math.pi) - math.pi
-        for ax, y in zip(
-            axes,
-            (tr.eta[:, 0] - eta_d[0], tr.eta[:, 1] - eta_d[1], np.degrees(heading)),
-            strict=True,
-        ):
+        for ax, y in zip(axes, values(tr, eta_d), strict=True):
             ax.plot(tr.t, y, label=label)
     axes[0].legend()
     return _save(fig, path)
+
+
+def offsets(series: Sequence[Series], path: Path) -> Path:
+    def values(tr: Trajectory, eta_d: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        heading = (tr.eta[:, 2] - eta_d[2] + math.pi) % (2 * math.pi) - math.pi
+        return tr.eta[:, 0] - eta_d[0], tr.eta[:, 1] - eta_d[1], np.degrees(heading)
+
+    return _per_axis(series, path, ["x - x_d [m]", "y - y_d [m]", "psi - psi_d [deg]"], values)
 
 
 def velocities(series: Sequence[Series], path: Path) -> Path:
-    fig, axes = _three(FIGURES[path.name], ["u [m/s]", "v [m/s]", "r [deg/s]"])
-    for label, tr, _ in series:
-        for ax, y in zip(axes, (tr.nu[:, 0], tr.nu[:, 1], np.degrees(tr.nu[:, 2])), strict=True):
-            ax.plot(tr.t, y, label=label)
-    axes[0].legend()
-    return _save(fig, path)
+    return _per_axis(
+        series,
+        path,
+        ["u [m/s]", "v [m/s]", "r [deg/s]"],
+        lambda tr, _: (tr.nu[:, 0], tr.nu[:, 1], np.degrees(tr.nu[:, 2])),
+    )
 
 
 def forces(series: Sequence[Series], path: Path) -> Path:

@@ -41,7 +41,7 @@ from dp_hil.conversions import (
 from dp_hil.metrics import compute_metrics
 from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
 from dp_hil.node_runtime import RT_PRIORITY_ENV
-from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
+from dp_hil.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.samples import trajectory_from_samples
 from dp_hil.scenario import Scenario
 from dp_hil.topics import (
@@ -202,7 +202,7 @@ class RunMonitor(Node):
         for topic, (msg_type, _, _) in CONNECTIONS.items():
             if topic != SETPOINT:
                 self.create_subscription(
-                    msg_type, topic, self._recorder(topic), CHAIN_QOS, raw=True
+                    msg_type, topic, self._recorder(topic), CHAIN_READER_QOS, raw=True
                 )
         self.reports: dict[str, NodeReport] = {}
         self.plant = self.report("plant")

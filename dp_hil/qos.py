@@ -29,3 +29,14 @@ DIAGNOSTICS_QOS = QoSProfile(
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
 )
+
+# Readers that must not lose a sample even when their process lags (launcher monitor,
+# recorder): the DDS layer keeps accepting and acknowledging into this queue while Python
+# catches up; a reader queue of CHAIN_DEPTH drops the oldest samples after a 2 s lag.
+LOSSLESS_READER_DEPTH = 10_000
+CHAIN_READER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=LOSSLESS_READER_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)

@@ -21,11 +21,12 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 from dp_hil.bag import BagWriter, QosDict, qos_dict
 from dp_hil.node_params import RECORDER, RecorderSettings
 from dp_hil.node_runtime import OK, DpNode, run_node
+from dp_hil.qos import LOSSLESS_READER_DEPTH
 from dp_hil.topics import CLOCK, DIAGNOSTICS
 
 GLOBAL_TOPICS = (CLOCK, DIAGNOSTICS)
-# Reader queue: deep enough to ride out a burst (transient-local history arriving on match).
-READER_DEPTH = 2000
+# Reader queue: deep enough to ride out a lagging process and transient-local history bursts.
+READER_DEPTH = LOSSLESS_READER_DEPTH
 
 
 def message_class(type_name: str) -> type:

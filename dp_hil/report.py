@@ -17,6 +17,14 @@ def _table(rows: Sequence[tuple[str, Any]]) -> list[str]:
     return out
 
 
+def figure_lines(figures: Sequence[Path], out_dir: Path) -> list[str]:
+    lines = []
+    for fig in figures:
+        title = FIGURES.get(fig.name, fig.stem)
+        lines += [f"### {title}", f"![{fig.stem}]({fig.relative_to(out_dir)})", ""]
+    return lines
+
+
 def write_report(
     run: RecordedRun,
     metrics: dict[str, Any],
@@ -36,12 +44,7 @@ def write_report(
         "",
         "## Figures",
     ]
-    for fig in figures:
-        lines += [
-            f"### {FIGURES.get(fig.name, fig.stem)}",
-            f"![{fig.stem}]({fig.relative_to(out_dir)})",
-            "",
-        ]
+    lines += figure_lines(figures, out_dir)
     lines += list(extra)
     lines += ["## Parameters of the run", ""]
     for node, values in run.params.items():
@@ -117,12 +120,7 @@ def compare_bags(bag_a: Path, bag_b: Path, out_dir: Path) -> tuple[dict[str, Any
             f"| `{key}` | {json.dumps(metrics['A'][key])} | {json.dumps(metrics['B'].get(key))} |"
         )
     lines.append("")
-    for fig in figures:
-        lines += [
-            f"### {FIGURES.get(fig.name, fig.stem)}",
-            f"![{fig.stem}]({fig.relative_to(out_dir)})",
-            "",
-        ]
+    lines += figure_lines(figures, out_dir)
     path = out_dir / "compare.md"
     path.write_text("\n".join(lines) + "\n")
     return metrics, path

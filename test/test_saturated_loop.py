@@ -46,11 +46,11 @@ def test_every_eq_24_variant_stays_bounded_and_eq_8_winds_up() -> None:
     # Fed the commanded force, the observer takes the saturation deficit for disturbance and
     # the law asks for ever more: d_hat grows. Fed the applied force (eq 24) nothing grows.
     for name, scn in variant_scenarios(SATURATED):
-        row = run_in_process(scn)
         if name.endswith("/eq8"):
-            assert row["dhat_error_final"] > 100.0, name
+            d_hat = np.linalg.norm(simulate(scn.with_timing(duration_s=120.0)).d_hat, axis=1)
+            assert d_hat[12000] > 1.5 * d_hat[6000] > 1000.0, name  # winds up without bound
         else:
-            assert row["bounded"], name
+            assert run_in_process(scn)["bounded"], name
 
 
 def test_adaptive_states_stay_bounded_in_a_long_persistently_saturated_run() -> None:
