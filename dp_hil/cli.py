@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from dp_allocation.allocation import AllocationConfig
 from dp_hil.metrics import compute_metrics, summary_lines
 from dp_hil.scenario import Scenario, load_scenario
 
@@ -222,9 +223,8 @@ def check_feasibility(scn: Scenario, strict: bool) -> None:
         print(f"warning: steady disturbance cannot be held: {text}", file=sys.stderr)
 
 
-def _physical(scn: Scenario) -> Any:
-    from dp_allocation.allocation import AllocationConfig
-
+def _physical(scn: Scenario) -> AllocationConfig:
+    """The thruster box the plant enforces (the allocator may plan with other limits)."""
     return AllocationConfig(scn.plant.thrusters)
 
 
