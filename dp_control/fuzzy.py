@@ -55,10 +55,6 @@ class FuzzyConfig:
     def size(self) -> int:
         return 3 * self.centers.size
 
-    def mu_terms(self) -> tuple[float, float]:
-        """lambda_min(gamma_omega K3), lambda_min(gamma_eps K4): the adaptive terms of eq (36)."""
-        return self.gamma_omega * self.K3, self.gamma_eps * self.K4
-
 
 @dataclass(frozen=True, eq=False)
 class FuzzyState:

@@ -14,7 +14,7 @@ No rclpy here: bags are read and repaired on machines without ROS.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -320,12 +320,3 @@ def repair(bag_dir: Path) -> tuple[int, Path]:
     times = [m.log_time for m in contents.messages] or [0]
     write_metadata(bag_dir, path.name, list(contents.topics.values()), min(times), max(times))
     return len(contents.messages), backup
-
-
-def iter_messages(
-    contents: BagContents, topics: Sequence[str] | None = None
-) -> Iterator[BagMessage]:
-    wanted = set(topics) if topics else None
-    for m in contents.messages:
-        if wanted is None or m.topic in wanted:
-            yield m

@@ -9,7 +9,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from dp_allocation.allocation import AllocationConfig
 from dp_hil.metrics import compute_metrics, summary_lines
 from dp_hil.scenario import Scenario, load_scenario
 
@@ -212,31 +211,21 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def check_feasibility(scn: Scenario, strict: bool) -> None:
     """Warn (error with strict) if the steady disturbance cannot be held within the limits."""
-    from dp_allocation.allocation import feasibility
-
-    report = feasibility(scn.allocation, -scn.plant.d)
-    physical = feasibility(_physical(scn), -scn.plant.d)
-    text = report.describe(scn.allocation.thruster_names)
-    if not (report.feasible and physical.feasible):
-        if strict:
-            raise ValueError(f"steady disturbance cannot be held: {text}")
-        print(f"warning: steady disturbance cannot be held: {text}", file=sys.stderr)
-
-
-def _physical(scn: Scenario) -> AllocationConfig:
-    """The thruster box the plant enforces (the allocator may plan with other limits)."""
-    return AllocationConfig(scn.plant.thrusters)
+    for label, cfg, report in scn.feasibility():
+        if not report.feasible:
+            text = f"steady disturbance cannot be held ({label}): "
+            text += report.describe(cfg.thruster_names)
+            if strict:
+                raise ValueError(text)
+            print(f"warning: {text}", file=sys.stderr)
 
 
 def cmd_feasibility(args: argparse.Namespace) -> int:
-    from dp_allocation.allocation import feasibility
-
     scn = load_scenario(args.scenario)
-    tau = -scn.plant.d
-    for label, cfg in (("allocation limits", scn.allocation), ("physical limits", _physical(scn))):
-        report = feasibility(cfg, tau)
+    reports = scn.feasibility()
+    for label, cfg, report in reports:
         print(f"{scn.name} ({label}): {report.describe(cfg.thruster_names)}")
-    ok = all(feasibility(c, tau).feasible for c in (scn.allocation, _physical(scn)))
+    ok = all(report.feasible for _, _, report in reports)
     return 0 if ok or not args.strict else 1
 
 

@@ -65,6 +65,7 @@ NODE_MODULES = {
     "allocator": "dp_allocation.allocator_node",
 }
 RECORDER_MODULE = "dp_hil.recorder_node"
+MODULES = {**NODE_MODULES, "recorder": RECORDER_MODULE}
 # topic -> (type, publishers, subscribers) the launcher must see before it starts the plant;
 # the launcher's own monitor is one of the subscribers.
 CONNECTIONS: dict[str, tuple[type, int, int]] = {
@@ -129,7 +130,7 @@ def start_node(
     cmd = [
         sys.executable,
         "-m",
-        NODE_MODULES.get(name, RECORDER_MODULE if name == "recorder" else name),
+        MODULES[name],
         "--ros-args",
         "-r",
         f"__ns:={namespace}",

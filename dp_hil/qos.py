@@ -8,35 +8,30 @@ loop, and transient-local hands it the samples it missed (up to CHAIN_DEPTH).
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 CHAIN_DEPTH = 200
+# Readers that must not lose a sample even when their process lags (launcher monitor,
+# recorder): the DDS layer keeps accepting and acknowledging into this queue while Python
+# catches up; a reader queue of CHAIN_DEPTH drops the oldest samples after a 2 s lag.
+LOSSLESS_READER_DEPTH = 10_000
 
-CHAIN_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=CHAIN_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+
+def _latched(depth: int) -> QoSProfile:
+    """Reliable, transient-local, keep-last(depth)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+CHAIN_QOS = _latched(CHAIN_DEPTH)
+CHAIN_READER_QOS = _latched(LOSSLESS_READER_DEPTH)
 # Operator setpoint: the last one is kept for late joiners.
-SETPOINT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+SETPOINT_QOS = _latched(1)
 DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
 )
 # rclpy's TimeSource subscribes best-effort; a reliable writer serves it as well.
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
-)
-
-# Readers that must not lose a sample even when their process lags (launcher monitor,
-# recorder): the DDS layer keeps accepting and acknowledging into this queue while Python
-# catches up; a reader queue of CHAIN_DEPTH drops the oldest samples after a 2 s lag.
-LOSSLESS_READER_DEPTH = 10_000
-CHAIN_READER_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=LOSSLESS_READER_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

@@ -7,8 +7,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from dp_hil.analysis import RecordedRun
-from dp_hil.figures import FIGURES
+import numpy as np
+
+from dp_hil.analysis import RecordedRun, estimate_metrics, load_run, reestimate
+from dp_hil.figures import FIGURES, all_figures, disturbance
 
 
 def _table(rows: Sequence[tuple[str, Any]]) -> list[str]:
@@ -62,11 +64,6 @@ def analyze_bag(
 ) -> tuple[RecordedRun, dict[str, Any], Path]:
     """Metrics, figures and report.md of one bag; each observer gain g adds the estimate that
     K0 = g I would have given on the recorded twist and applied thrust (offline re-run)."""
-    import numpy as np
-
-    from dp_hil.analysis import estimate_metrics, load_run, reestimate
-    from dp_hil.figures import all_figures, disturbance
-
     run = load_run(bag)
     metrics = run.metrics()
     fig_dir = out_dir / "figures"
@@ -96,9 +93,6 @@ def analyze_bag(
 
 def compare_bags(bag_a: Path, bag_b: Path, out_dir: Path) -> tuple[dict[str, Any], Path]:
     """Overlay two runs: the figures with both, and their metrics side by side."""
-    from dp_hil.analysis import load_run
-    from dp_hil.figures import all_figures
-
     runs = [load_run(bag_a), load_run(bag_b)]
     labels = [f"A: {runs[0].name}", f"B: {runs[1].name}"]
     figures = all_figures(

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from dp_allocation.allocation import AllocationConfig
+from dp_allocation.allocation import AllocationConfig, Feasibility, feasibility
 from dp_control.backstepping import BacksteppingConfig
 from dp_control.controller import ControllerConfig
 from dp_control.fuzzy import FuzzyConfig
@@ -92,6 +92,18 @@ class Scenario:
     @property
     def controller_config(self) -> ControllerConfig:
         return ControllerConfig(self.controller, self.fuzzy, self.reference)
+
+    def feasibility(self) -> list[tuple[str, AllocationConfig, Feasibility]]:
+        """Can the thrusters hold the steady disturbance, B u = -d, within the allocator's
+        limits and within the physical ones the plant enforces (they may differ)?"""
+        physical = AllocationConfig(self.plant.thrusters)
+        return [
+            (label, cfg, feasibility(cfg, -self.plant.d))
+            for label, cfg in (
+                ("allocation limits", self.allocation),
+                ("physical limits", physical),
+            )
+        ]
 
     @property
     def dt(self) -> float:

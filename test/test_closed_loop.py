@@ -91,3 +91,11 @@ def test_cli_rejects_a_bad_scenario_naming_the_key(tmp_path: Path) -> None:
     )
     assert out.returncode == 2
     assert "bad.yaml" in out.stderr and "K1 violates the closed-loop condition" in out.stderr
+
+
+def test_trajectory_file_round_trip(tmp_path: Path) -> None:
+    traj = simulate(load_scenario(SCENARIOS / "paper.yaml").with_timing(duration_s=1.0))
+    traj.save_npz(str(tmp_path / "t.npz"))
+    back = type(traj).load_npz(str(tmp_path / "t.npz"))
+    assert back.thruster_names == traj.thruster_names
+    assert back.max_deviation(traj) == dict.fromkeys(back.max_deviation(traj), 0.0)
