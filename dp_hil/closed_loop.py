@@ -27,8 +27,9 @@ def simulate(scn: Scenario) -> Trajectory:
     return simulate_with_adaptation(scn)[0]
 
 
-def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, float]:
-    """simulate(), plus the largest |omega_hat| the fuzzy compensator reached (0 without it)."""
+def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, np.ndarray]:
+    """simulate(), plus the adaptive states per sample: (max |omega_hat|, max |eps_hat|) after
+    each controller step, shape (N, 2); zeros without the fuzzy compensator."""
     n_steps, dt = scn.steps, scn.dt
     n_thr = len(scn.plant.thrusters)
     t = np.arange(n_steps + 1, dtype=float) * dt
@@ -45,7 +46,7 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, float]:
     obs = scn.observer
     q = observer.initial_state(obs, state.nu) if obs is not None else None
     ctl_cfg, ctl = scn.controller_config, ControllerState()
-    omega_peak = 0.0
+    adaptive = np.zeros((n_steps, 2))
     for k in range(n_steps + 1):
         eta[k], nu[k] = state.eta, state.nu
         if obs is not None and q is not None:
@@ -55,7 +56,7 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, float]:
         out, ctl = controller_step(
             ctl_cfg, ctl, float(t[k]), state.eta, state.nu, d_hat[k], scn.eta_d
         )
-        omega_peak = max(omega_peak, adaptive_peak(ctl)[0])
+        adaptive[k] = adaptive_peak(ctl)
         tau_cmd[k] = out.tau
         u_cmd[k] = allocate(scn.allocation, tau_cmd[k]).u
         step = plant_step(scn.plant, state, u_cmd[k], float(t[k]), dt)
@@ -76,4 +77,4 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, float]:
         d_true,
         scn.plant.thruster_names,
     )
-    return traj, omega_peak
+    return traj, adaptive

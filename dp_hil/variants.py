@@ -4,7 +4,8 @@ Rows of the saturation study: allocation clip (eq 22) / scale / qp, crossed with
   eq8        observer fed the commanded force (eq 8 used under saturation),
   eq24       observer fed the applied force (eq 24),
   eq24+fuzzy eq 24 with the fuzzy compensator and eps term (eq 25-28),
-  +refmodel  all of that behind the reference model.
+  +refmodel  all of that behind the reference model,
+  eq8+refmodel  (beyond the paper) eq 8 behind the reference model.
 Run in process (exactly what the lockstep graph reproduces) or through the node graph.
 """
 
@@ -18,7 +19,6 @@ from typing import Any
 import numpy as np
 
 from dp_hil.scenario import Scenario, merged, read_scenario_data, scenario_from_dict
-from dp_hil.trajectory import Trajectory
 
 ALLOCATIONS = ("clip", "scale", "qp")
 OBSERVER_VARIANTS: dict[str, dict[str, Any]] = {
@@ -40,6 +40,12 @@ OBSERVER_VARIANTS: dict[str, dict[str, Any]] = {
     "+refmodel": {
         "observer_thrust": "applied",
         "fuzzy": {"enabled": True},
+        "reference_model": {"enabled": True},
+    },
+    # beyond the paper's matrix: does a setpoint the thrusters can follow rescue eq 8?
+    "eq8+refmodel": {
+        "observer_thrust": "commanded",
+        "fuzzy": {"enabled": False},
         "reference_model": {"enabled": True},
     },
 }
@@ -74,6 +80,9 @@ def variant_scenarios(path: Path) -> list[tuple[str, Scenario]]:
     return out
 
 
+BOUNDED_HORIZON_S = 600.0
+
+
 def not_growing(signal: np.ndarray) -> bool:
     """Finite, and its peak over the last third is no larger than over the middle third."""
     if not np.all(np.isfinite(signal)):
@@ -83,8 +92,29 @@ def not_growing(signal: np.ndarray) -> bool:
     return bool(last.max() <= 1.05 * middle.max() + 1e-9)
 
 
+def growing_signals(scn: Scenario, horizon_s: float = BOUNDED_HORIZON_S) -> list[str]:
+    """The loop's signals that are not finite or still grow when the scenario runs horizon_s.
+
+    In process (the lockstep graph reproduces it to 1e-9), so the verdict does not hang on
+    whether a slow wind-up happens to show inside the table's own, shorter run.
+    """
+    from dp_hil.closed_loop import simulate_with_adaptation
+
+    long_run = scn.with_timing(duration_s=max(horizon_s, scn.duration_s))
+    traj, adaptive = simulate_with_adaptation(long_run)
+    signals = {
+        "position": np.linalg.norm(traj.eta[:, :2] - scn.eta_d[:2], axis=1),
+        "nu": np.linalg.norm(traj.nu, axis=1),
+        "d_hat": np.linalg.norm(traj.d_hat, axis=1),
+        "tau_cmd": np.linalg.norm(traj.tau_cmd, axis=1),
+        "omega_hat": adaptive[:, 0],
+        "eps_hat": adaptive[:, 1],
+    }
+    return [name for name, signal in signals.items() if not not_growing(signal)]
+
+
 def row_metrics(
-    metrics: dict[str, Any], traj: Trajectory, omega_peak: float | None
+    metrics: dict[str, Any], omega_peak: float | None, growing: list[str], horizon_s: float
 ) -> dict[str, Any]:
     d_hat, d_true = np.asarray(metrics["dhat_final"]), np.asarray(metrics["d_true_final"])
     finite = all(
@@ -95,18 +125,20 @@ def row_metrics(
         **metrics,
         "dhat_error_final": float(np.linalg.norm(d_hat - d_true)),
         "omega_hat_max_abs": omega_peak,
-        "bounded": finite
-        and not_growing(np.linalg.norm(traj.d_hat, axis=1))
-        and not_growing(np.linalg.norm(traj.tau_cmd, axis=1)),
+        "growing": growing,
+        "bounded_horizon_s": horizon_s,
+        "bounded": finite and not growing,
     }
 
 
-def run_in_process(scn: Scenario) -> dict[str, Any]:
+def run_in_process(scn: Scenario, horizon_s: float = BOUNDED_HORIZON_S) -> dict[str, Any]:
     from dp_hil.closed_loop import simulate_with_adaptation
     from dp_hil.metrics import compute_metrics
 
-    traj, omega_peak = simulate_with_adaptation(scn)
-    return row_metrics(compute_metrics(traj, scn.eta_d), traj, omega_peak)
+    traj, adaptive = simulate_with_adaptation(scn)
+    metrics = compute_metrics(traj, scn.eta_d)
+    omega_peak = float(adaptive[:, 0].max(initial=0.0))
+    return row_metrics(metrics, omega_peak, growing_signals(scn, horizon_s), horizon_s)
 
 
 def graph_runner(out_dir: Path, domain_id: int | None) -> Callable[[Scenario], dict[str, Any]]:
@@ -116,7 +148,10 @@ def graph_runner(out_dir: Path, domain_id: int | None) -> Callable[[Scenario], d
         safe = scn.name.replace("/", "_").replace("[", "_").replace("]", "").replace("+", "p")
         result = run_graph(scn, "lockstep", out_dir / safe, domain_id, progress=None)
         metrics = row_metrics(
-            result.metrics, result.trajectory, result.metrics["graph"]["omega_hat_max_abs"]
+            result.metrics,
+            result.metrics["graph"]["omega_hat_max_abs"],
+            growing_signals(scn),
+            BOUNDED_HORIZON_S,
         )
         metrics["bag"] = str(result.out_dir / "bag")
         return metrics
@@ -133,10 +168,13 @@ def _cell(value: Any) -> str:
 
 
 def table(rows: list[tuple[str, dict[str, Any]]]) -> str:
-    head = "| variant | " + " | ".join(title for _, title in COLUMNS) + " | bounded |"
+    horizons = sorted({m["bounded_horizon_s"] for _, m in rows}) or [BOUNDED_HORIZON_S]
+    horizon = " / ".join(f"{h:.0f} s" for h in horizons)
+    head = "| variant | " + " | ".join(title for _, title in COLUMNS) + f" | bounded ({horizon}) |"
     sep = "|---" * (len(COLUMNS) + 2) + "|"
     lines = [head, sep]
     for name, m in rows:
         cells = " | ".join(_cell(m.get(key)) for key, _ in COLUMNS)
-        lines.append(f"| {name} | {cells} | {'yes' if m['bounded'] else 'NO'} |")
+        verdict = "yes" if m["bounded"] else "NO: " + ", ".join(m["growing"]) + " grow"
+        lines.append(f"| {name} | {cells} | {verdict} |")
     return "\n".join(lines)

@@ -8,7 +8,7 @@ import pytest
 from dp_hil.closed_loop import simulate, simulate_with_adaptation
 from dp_hil.metrics import compute_metrics
 from dp_hil.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
-from dp_hil.variants import not_growing, run_in_process, variant_scenarios
+from dp_hil.variants import growing_signals, not_growing, run_in_process, table, variant_scenarios
 
 SATURATED = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper_saturated.yaml"
 SMALL = SATURATED.with_name("cs2_small_thrusters.yaml")
@@ -44,13 +44,23 @@ def test_eq_8_under_saturation_estimates_the_deficit_not_the_disturbance() -> No
 
 def test_every_eq_24_variant_stays_bounded_and_eq_8_winds_up() -> None:
     # Fed the commanded force, the observer takes the saturation deficit for disturbance and
-    # the law asks for ever more: d_hat grows. Fed the applied force (eq 24) nothing grows.
+    # the law asks for ever more: d_hat grows. Fed the applied force (eq 24) nothing grows, and
+    # behind the reference model the demand stays inside the box often enough that eq 8 recovers.
     for name, scn in variant_scenarios(SATURATED):
+        growing = growing_signals(scn, horizon_s=120.0)
         if name.endswith("/eq8"):
-            d_hat = np.linalg.norm(simulate(scn.with_timing(duration_s=120.0)).d_hat, axis=1)
-            assert d_hat[12000] > 1.5 * d_hat[6000] > 1000.0, name  # winds up without bound
+            assert "d_hat" in growing and "tau_cmd" in growing, name
         else:
-            assert run_in_process(scn)["bounded"], name
+            assert growing == [], (name, growing)
+
+
+def test_the_table_row_carries_the_long_horizon_verdict() -> None:
+    rows = dict(variant_scenarios(SATURATED))
+    row = run_in_process(rows["clip/eq8"].with_timing(duration_s=10.0), horizon_s=120.0)
+    # the verdict comes from the long run, not from the table's own window
+    assert row["bounded_horizon_s"] == 120.0
+    assert row["bounded"] is False and "d_hat" in row["growing"]
+    assert "| NO: " in table([("clip/eq8", row)]) and "bounded (120 s)" in table([("x", row)])
 
 
 def test_adaptive_states_stay_bounded_in_a_long_persistently_saturated_run() -> None:
@@ -58,7 +68,8 @@ def test_adaptive_states_stay_bounded_in_a_long_persistently_saturated_run() -> 
     scn = _variant(allocation={"method": "clip"}, fuzzy={"enabled": True}).with_timing(
         duration_s=600.0
     )
-    traj, omega_peak = simulate_with_adaptation(scn)
+    traj, adaptive = simulate_with_adaptation(scn)
+    omega_peak = adaptive[:, 0].max()
     assert np.all(np.isfinite(traj.eta)) and np.all(np.isfinite(traj.tau_cmd))
     assert not_growing(np.linalg.norm(traj.d_hat, axis=1))
     assert not_growing(np.linalg.norm(traj.tau_cmd, axis=1))
