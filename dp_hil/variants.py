@@ -170,7 +170,11 @@ def _cell(value: Any) -> str:
 def table(rows: list[tuple[str, dict[str, Any]]]) -> str:
     horizons = sorted({m["bounded_horizon_s"] for _, m in rows}) or [BOUNDED_HORIZON_S]
     horizon = " / ".join(f"{h:.0f} s" for h in horizons)
-    head = "| variant | " + " | ".join(title for _, title in COLUMNS) + f" | bounded ({horizon}) |"
+    head = (
+        "| variant | "
+        + " | ".join(title.replace("|", "\\|") for _, title in COLUMNS)
+        + f" | bounded ({horizon}) |"
+    )
     sep = "|---" * (len(COLUMNS) + 2) + "|"
     lines = [head, sep]
     for name, m in rows:

@@ -18,6 +18,12 @@ def _variant(**overrides):
     return scenario_from_dict(merged(read_scenario_data(SATURATED), overrides))
 
 
+def _k0(scn) -> np.ndarray:
+    k0 = scn.observer.K0
+    assert np.count_nonzero(k0 - np.diag(np.diag(k0))) == 0  # the closed forms below: diagonal
+    return np.diag(k0)
+
+
 def test_direction_preserving_scaling_with_eq_24_converges() -> None:
     scn = _variant(allocation={"method": "scale"})
     m = compute_metrics(simulate(scn), scn.eta_d)
@@ -40,6 +46,32 @@ def test_eq_8_under_saturation_estimates_the_deficit_not_the_disturbance() -> No
     scn = _variant(allocation={"method": "scale"}, observer_thrust="commanded")
     m = compute_metrics(simulate(scn), scn.eta_d)
     assert np.linalg.norm(np.subtract(m["dhat_final"], m["d_true_final"])) > 10.0
+
+
+@pytest.mark.parametrize("method", ["clip", "scale", "qp"])
+def test_eq_24_error_is_the_closed_form_even_when_saturated(method: str) -> None:
+    # d_hat_dot = K0 (d - d_hat) whatever the thrusters do: the estimate cannot wind up
+    scn = _variant(allocation={"method": method}).with_timing(duration_s=30.0)
+    traj = simulate(scn)
+    assert np.mean(np.any(np.abs(traj.tau_applied - traj.tau_cmd) > 1e-9, axis=1)) > 0.5
+    d = traj.d_true[0]
+    closed_form = d + np.exp(-np.outer(traj.t, _k0(scn))) * (traj.d_hat[0] - d)
+    np.testing.assert_allclose(traj.d_hat, closed_form, rtol=0, atol=1e-4)
+
+
+@pytest.mark.parametrize("method", ["clip", "scale", "qp"])
+def test_eq_8_filters_disturbance_plus_saturation_deficit(method: str) -> None:
+    # d_hat_dot = K0 (d + B(tau_p - tau_c) - d_hat): with tau_c = g - d_hat the estimate
+    # integrates d + B tau_p - g, i.e. it winds up while the demand g - d is out of reach
+    scn = _variant(allocation={"method": method}, observer_thrust="commanded").with_timing(
+        duration_s=30.0
+    )
+    traj = simulate(scn)
+    a = np.exp(-_k0(scn) * scn.dt)
+    target = traj.d_true + traj.tau_applied - traj.tau_cmd
+    one_step = a * traj.d_hat[:-1] + (1.0 - a) * target
+    np.testing.assert_allclose(traj.d_hat[1:], one_step, rtol=0, atol=1e-5)
+    assert np.abs(np.diff(traj.d_hat, axis=0)).max() > 1.0  # the deficit is large
 
 
 def test_every_eq_24_variant_stays_bounded_and_eq_8_winds_up() -> None:
