@@ -1,4 +1,5 @@
-"""Allocator node: control/wrench -> thrust/command (JointState effort per thruster [N])."""
+"""Allocator node: control/wrench -> thrust/command (JointState effort per thruster [N]),
+and thrust/allocated (the wrench B u those efforts give: what the thrusters were told)."""
 
 from __future__ import annotations
 
@@ -9,10 +10,10 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
 from dp_allocation.allocation import AllocationConfig, allocate
-from dp_hil.conversions import joint_state_msg, stamp_ns, tau_from_wrench
+from dp_hil.conversions import joint_state_msg, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.node_params import ALLOCATOR
 from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.topics import CONTROL_WRENCH, THRUST_COMMAND
+from dp_hil.topics import CONTROL_WRENCH, THRUST_ALLOCATED, THRUST_COMMAND
 
 
 class AllocatorNode(DpNode[AllocationConfig]):
@@ -22,6 +23,8 @@ class AllocatorNode(DpNode[AllocationConfig]):
         self._saturated = 0
         self._bad = 0
         self._pub = self.chain_publisher(JointState, THRUST_COMMAND)
+        # read by the observer only when observer_thrust is 'allocated', which checks its side
+        self._allocated_pub = self.chain_publisher(WrenchStamped, THRUST_ALLOCATED, readers=0)
         self.chain_subscription(WrenchStamped, CONTROL_WRENCH, self._on_wrench)
         self.expect_input(CONTROL_WRENCH)
 
@@ -36,7 +39,9 @@ class AllocatorNode(DpNode[AllocationConfig]):
             return
         self._allocated += 1
         self._saturated += int(result.saturated)
-        self._pub.publish(joint_state_msg(cfg.thruster_names, result.u, stamp_ns(msg)))
+        stamp = stamp_ns(msg)
+        self._pub.publish(joint_state_msg(cfg.thruster_names, result.u, stamp))
+        self._allocated_pub.publish(wrench_msg(cfg.B @ result.u, stamp))
 
     def health(self) -> tuple[int, str, dict[str, Any]]:
         fraction = self._saturated / self._allocated if self._allocated else 0.0

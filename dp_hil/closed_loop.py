@@ -62,7 +62,12 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, np.ndarray]:
         step = plant_step(scn.plant, state, u_cmd[k], float(t[k]), dt)
         u_applied[k], tau_applied[k], d_true[k] = step.u_applied, step.tau_applied, step.d
         if obs is not None and q is not None:
-            thrust = step.tau_applied if scn.observer_thrust == "applied" else tau_cmd[k]
+            if scn.observer_thrust == "applied":
+                thrust = step.tau_applied
+            elif scn.observer_thrust == "allocated":
+                thrust = scn.allocation.B @ u_cmd[k]
+            else:
+                thrust = tau_cmd[k]
             q = observer.propagate(obs, q, state.nu, step.state.nu, thrust, dt)
         state = step.state
     traj = Trajectory(

@@ -52,8 +52,10 @@ from dp_hil.topics import (
     DISTURBANCE_TRUTH,
     POSE,
     SETPOINT,
+    THRUST_ALLOCATED,
     THRUST_APPLIED,
     THRUST_COMMAND,
+    THRUST_SOURCE_TOPICS,
     TWIST,
 )
 from dp_hil.trajectory import Trajectory
@@ -67,17 +69,28 @@ NODE_MODULES = {
 RECORDER_MODULE = "dp_hil.recorder_node"
 MODULES = {**NODE_MODULES, "recorder": RECORDER_MODULE}
 # topic -> (type, publishers, subscribers) the launcher must see before it starts the plant;
-# the launcher's own monitor is one of the subscribers.
+# the launcher's own monitor is one of the subscribers, the observer's thrust input is added
+# by connections().
 CONNECTIONS: dict[str, tuple[type, int, int]] = {
     POSE: (PoseStamped, 1, 2),
     TWIST: (TwistStamped, 1, 3),
-    THRUST_APPLIED: (WrenchStamped, 1, 2),
+    THRUST_APPLIED: (WrenchStamped, 1, 1),
+    THRUST_ALLOCATED: (WrenchStamped, 1, 1),
     DISTURBANCE_TRUTH: (WrenchStamped, 1, 1),
     DISTURBANCE_ESTIMATE: (WrenchStamped, 1, 2),
     CONTROL_WRENCH: (WrenchStamped, 1, 2),
     THRUST_COMMAND: (JointState, 1, 2),
     SETPOINT: (PoseStamped, 1, 1),
 }
+
+
+def connections(observer_thrust: str) -> dict[str, tuple[type, int, int]]:
+    """CONNECTIONS with the observer counted on the thrust topic it reads."""
+    topic = THRUST_SOURCE_TOPICS[observer_thrust]
+    msg_type, pubs, subs = CONNECTIONS[topic]
+    return {**CONNECTIONS, topic: (msg_type, pubs, subs + 1)}
+
+
 STOP_TIMEOUT_S = 10.0
 RECORDER_STOP_TIMEOUT_S = 60.0
 _PR_SET_PDEATHSIG = 1
@@ -199,6 +212,7 @@ class RunMonitor(Node):
 
     def __init__(self, scn: Scenario, namespace: str, context: Context) -> None:
         super().__init__("dp_hil_launcher", namespace=namespace, context=context)
+        self.connections = connections(scn.observer_thrust)
         self.raw: dict[str, list[bytes]] = {topic: [] for topic in CONNECTIONS if topic != SETPOINT}
         for topic, (msg_type, _, _) in CONNECTIONS.items():
             if topic != SETPOINT:
@@ -233,7 +247,7 @@ class RunMonitor(Node):
 
     def missing_connections(self, lockstep: bool) -> list[str]:
         missing = []
-        for topic, (_, pubs, subs) in CONNECTIONS.items():
+        for topic, (_, pubs, subs) in self.connections.items():
             name = self.resolve_topic_name(topic)
             n_pub, n_sub = self.count_publishers(name), self.count_subscribers(name)
             if n_pub < pubs or n_sub < subs:
@@ -290,6 +304,7 @@ def expected_counts(steps: int) -> dict[str, int]:
         DISTURBANCE_ESTIMATE: steps + 1,
         CONTROL_WRENCH: steps + 1,
         THRUST_COMMAND: steps + 1,
+        THRUST_ALLOCATED: steps + 1,
         THRUST_APPLIED: steps,
         DISTURBANCE_TRUTH: steps,
     }

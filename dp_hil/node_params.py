@@ -22,7 +22,7 @@ from dp_control.fuzzy import FuzzyConfig
 from dp_control.reference_model import ReferenceModelConfig
 from dp_hil.frames import FloatArray
 from dp_hil.params import NodeContract, ParamSpec
-from dp_hil.scenario import Scenario
+from dp_hil.scenario import THRUST_SOURCES, Scenario
 from dp_hil.validation import one_of, positive, vector
 from dp_observer.observer import ObserverConfig
 from dp_plant.plant import PlantConfig
@@ -30,7 +30,6 @@ from dp_plant.thrusters import CS2_THRUSTERS, Thruster
 from dp_plant.vessel import CS2_D_DIAG, CS2_M_DIAG, VesselModel
 
 MODES = ("lockstep", "realtime")
-THRUST_SOURCES = ("applied", "commanded")
 NODE_NAMES = ("plant", "observer", "controller", "allocator")
 
 _VESSEL = (
@@ -167,7 +166,8 @@ OBSERVER = NodeContract(
         ParamSpec(
             "thrust_source",
             "applied",
-            "applied: B tau_p from thrust/applied (eq 24); commanded: control/wrench (eq 8)",
+            "applied: B tau_p from thrust/applied (eq 24); allocated: B u from thrust/allocated"
+            " (eq 24 without a thrust measurement); commanded: control/wrench (eq 8)",
         ),
     ),
     _observer,

@@ -21,6 +21,7 @@ from dp_control.controller import ControllerConfig
 from dp_control.fuzzy import FuzzyConfig
 from dp_control.reference_model import ReferenceModelConfig
 from dp_hil.frames import FloatArray
+from dp_hil.topics import THRUST_SOURCE_TOPICS
 from dp_hil.validation import one_of, positive, vector
 from dp_observer.observer import ObserverConfig
 from dp_plant.plant import PlantConfig
@@ -50,7 +51,7 @@ _SCHEMA: dict[str, Any] = {
     },
     "reference_model": {k: None for k in ("enabled", "omega", "zeta", "v_max", "a_max")},
 }
-THRUST_SOURCES = ("applied", "commanded")
+THRUST_SOURCES = tuple(THRUST_SOURCE_TOPICS)
 _THRUSTER_KEYS = {"name", "x", "y", "axis", "max_thrust_N"}
 
 
@@ -85,7 +86,7 @@ class Scenario:
     controller: BacksteppingConfig
     allocation: AllocationConfig
     description: str = ""
-    observer_thrust: str = "applied"  # eq (24) applied B tau_p, or eq (8) commanded B tau_c
+    observer_thrust: str = "applied"  # eq (24) applied B tau_p | allocated B u | eq (8) commanded
     fuzzy: FuzzyConfig | None = None
     reference: ReferenceModelConfig | None = None
 

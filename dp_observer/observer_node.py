@@ -15,7 +15,7 @@ from geometry_msgs.msg import TwistStamped, WrenchStamped
 from dp_hil.conversions import nu_from_twist, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.node_params import OBSERVER, ObserverSettings
 from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, THRUST_APPLIED, TWIST
+from dp_hil.topics import DISTURBANCE_ESTIMATE, THRUST_SOURCE_TOPICS, TWIST
 from dp_observer import observer
 
 # Samples kept while waiting for their partner message (a few seconds at 100 Hz).
@@ -25,9 +25,7 @@ _MAX_PENDING = 1000
 class ObserverNode(DpNode[ObserverSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("observer", OBSERVER, **kwargs)
-        self._thrust_topic = (
-            THRUST_APPLIED if self.settings.thrust_source == "applied" else CONTROL_WRENCH
-        )
+        self._thrust_topic = THRUST_SOURCE_TOPICS[self.settings.thrust_source]
         self._twists: dict[int, np.ndarray] = {}
         self._thrusts: dict[int, np.ndarray] = {}
         self._cfg = self.settings.config

@@ -97,6 +97,27 @@ def test_lockstep_graph_reproduces_the_saturated_design_with_all_its_parts(
     assert run.metrics["graph"]["omega_hat_max_abs"] > 0.0
 
 
+@pytest.mark.parametrize("source", ["allocated", "commanded"])
+def test_lockstep_graph_reproduces_each_observer_thrust_source(
+    tmp_path: Path, domain_id: int, source: str
+) -> None:
+    # a weak stern thruster (3.2 N where the allocator plans with 4 N): applied, allocated and
+    # commanded thrust all differ; without recording, so only the observer reads its source
+    data = read_scenario_data(SATURATED)
+    weak = [dict(t) for t in data["thrusters"]]
+    weak[1]["max_thrust_N"] = 3.2
+    scn = scenario_from_dict(
+        merged(data, {"thrusters": weak, "observer_thrust": source, "duration_s": 3.0})
+    )
+    run = run_graph(scn, "lockstep", tmp_path, domain_id, "/src", progress=None, record=False)
+    ref = simulate(scn)
+    for name in ("eta", "nu", "d_hat", "tau_cmd", "u_cmd", "tau_applied"):
+        np.testing.assert_allclose(
+            getattr(run.trajectory, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name
+        )
+    assert np.abs(ref.u_applied - ref.u_cmd).max() > 0.1  # the weak thruster did fall short
+
+
 def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
     tmp_path: Path, domain_id: int
 ) -> None:

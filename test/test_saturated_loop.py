@@ -74,6 +74,36 @@ def test_eq_8_filters_disturbance_plus_saturation_deficit(method: str) -> None:
     assert np.abs(np.diff(traj.d_hat, axis=0)).max() > 1.0  # the deficit is large
 
 
+def _weak_stern(source: str):
+    data = read_scenario_data(SATURATED)
+    thrusters = [dict(t) for t in data["thrusters"]]
+    thrusters[1]["max_thrust_N"] = 3.2  # the allocator still plans with 4 N; holding d needs 2.93
+    return scenario_from_dict(merged(data, {"thrusters": thrusters, "observer_thrust": source}))
+
+
+def test_allocated_thrust_is_the_applied_thrust_when_the_limits_agree() -> None:
+    applied = simulate(_variant(observer_thrust="applied"))
+    allocated = simulate(_variant(observer_thrust="allocated"))
+    np.testing.assert_allclose(allocated.d_hat, applied.d_hat, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(allocated.eta, applied.eta, rtol=0, atol=1e-12)
+
+
+def test_allocated_thrust_with_a_weak_thruster_errs_by_the_bounded_deficit() -> None:
+    # eq 24 fed B u instead of B tau_p: d_hat filters d + B(tau_p - u), and that deficit is
+    # bounded by the gap between the two limits, so nothing winds up (unlike eq 8)
+    scn = _weak_stern("allocated")
+    traj = simulate(scn)
+    deficit = traj.tau_applied - traj.u_cmd @ scn.allocation.B.T  # B (tau_p - u)
+    assert np.abs(deficit).max() > 0.1
+    # a first-order filter of d + deficit: |d_hat - d| <= decayed initial error + max |deficit|
+    decay = np.exp(-np.outer(traj.t, _k0(scn)))
+    bound = decay * np.abs(traj.d_hat[0] - traj.d_true[0]) + np.abs(deficit).max(axis=0)
+    assert np.all(np.abs(traj.d_hat[1:] - traj.d_true) <= bound[1:] + 1e-4)  # + discretization
+    assert growing_signals(scn, horizon_s=120.0) == []
+    exact = simulate(_weak_stern("applied"))
+    assert np.abs(exact.d_hat[-1] - exact.d_true[-1]).max() < 1e-6
+
+
 def test_every_eq_24_variant_stays_bounded_and_eq_8_winds_up() -> None:
     # Fed the commanded force, the observer takes the saturation deficit for disturbance and
     # the law asks for ever more: d_hat grows. Fed the applied force (eq 24) nothing grows, and

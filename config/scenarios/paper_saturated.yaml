@@ -28,7 +28,7 @@ gains:
   K1: [2.0, 2.0, 2.0]
   K2: [7.0, 7.0, 7.0]
 observer: nonlinear
-observer_thrust: applied      # eq (24): the observer sees what the thrusters really gave
+observer_thrust: applied      # eq (24): what the thrusters really gave; allocated: what they were sent; commanded: eq (8)
 fuzzy:                        # eq (25)-(28) compensator; off by default (see the issue's table)
   enabled: false
 reference_model:              # beyond the paper: third-order setpoint filter
