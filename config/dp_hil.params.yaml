@@ -58,4 +58,5 @@
     thrusters.max_thrust_N: [.inf, .inf, .inf]
     allocation.weights: [1.0, 1.0, 1.0]
     allocation.method: clip
+    publish_allocated: false
     use_sim_time: false

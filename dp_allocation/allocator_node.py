@@ -9,28 +9,32 @@ from typing import Any
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from dp_allocation.allocation import AllocationConfig, allocate
+from dp_allocation.allocation import allocate
 from dp_hil.conversions import joint_state_msg, stamp_ns, tau_from_wrench, wrench_msg
-from dp_hil.node_params import ALLOCATOR
+from dp_hil.node_params import ALLOCATOR, AllocatorSettings
 from dp_hil.node_runtime import OK, WARN, DpNode, run_node
 from dp_hil.topics import CONTROL_WRENCH, THRUST_ALLOCATED, THRUST_COMMAND
 
 
-class AllocatorNode(DpNode[AllocationConfig]):
+class AllocatorNode(DpNode[AllocatorSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("allocator", ALLOCATOR, **kwargs)
         self._allocated = 0
         self._saturated = 0
         self._bad = 0
         self._pub = self.chain_publisher(JointState, THRUST_COMMAND)
-        # read by the observer only when observer_thrust is 'allocated', which checks its side
-        self._allocated_pub = self.chain_publisher(WrenchStamped, THRUST_ALLOCATED, readers=0)
+        # only for an observer fed what was sent (observer_thrust 'allocated'; it checks its side)
+        self._allocated_pub = (
+            self.chain_publisher(WrenchStamped, THRUST_ALLOCATED, readers=0)
+            if self.settings.publish_allocated
+            else None
+        )
         self.chain_subscription(WrenchStamped, CONTROL_WRENCH, self._on_wrench)
         self.expect_input(CONTROL_WRENCH)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         self.mark_input(CONTROL_WRENCH)
-        cfg = self.settings
+        cfg = self.settings.config
         try:
             result = allocate(cfg, tau_from_wrench(msg))
         except ValueError as exc:
@@ -41,12 +45,13 @@ class AllocatorNode(DpNode[AllocationConfig]):
         self._saturated += int(result.saturated)
         stamp = stamp_ns(msg)
         self._pub.publish(joint_state_msg(cfg.thruster_names, result.u, stamp))
-        self._allocated_pub.publish(wrench_msg(cfg.B @ result.u, stamp))
+        if self._allocated_pub is not None:
+            self._allocated_pub.publish(wrench_msg(cfg.B @ result.u, stamp))
 
     def health(self) -> tuple[int, str, dict[str, Any]]:
         fraction = self._saturated / self._allocated if self._allocated else 0.0
         values: dict[str, Any] = {
-            "method": self.settings.method,
+            "method": self.settings.config.method,
             "allocated": self._allocated,
             "saturated": self._saturated,
             "saturated_fraction": f"{fraction:.3f}",

@@ -75,7 +75,6 @@ CONNECTIONS: dict[str, tuple[type, int, int]] = {
     POSE: (PoseStamped, 1, 2),
     TWIST: (TwistStamped, 1, 3),
     THRUST_APPLIED: (WrenchStamped, 1, 1),
-    THRUST_ALLOCATED: (WrenchStamped, 1, 1),
     DISTURBANCE_TRUTH: (WrenchStamped, 1, 1),
     DISTURBANCE_ESTIMATE: (WrenchStamped, 1, 2),
     CONTROL_WRENCH: (WrenchStamped, 1, 2),
@@ -85,9 +84,10 @@ CONNECTIONS: dict[str, tuple[type, int, int]] = {
 
 
 def connections(observer_thrust: str) -> dict[str, tuple[type, int, int]]:
-    """CONNECTIONS with the observer counted on the thrust topic it reads."""
+    """CONNECTIONS with the observer counted on the thrust topic it reads (thrust/allocated
+    exists only for it: the allocator publishes it only then)."""
     topic = THRUST_SOURCE_TOPICS[observer_thrust]
-    msg_type, pubs, subs = CONNECTIONS[topic]
+    msg_type, pubs, subs = CONNECTIONS.get(topic, (WrenchStamped, 1, 1))
     return {**CONNECTIONS, topic: (msg_type, pubs, subs + 1)}
 
 
@@ -213,8 +213,10 @@ class RunMonitor(Node):
     def __init__(self, scn: Scenario, namespace: str, context: Context) -> None:
         super().__init__("dp_hil_launcher", namespace=namespace, context=context)
         self.connections = connections(scn.observer_thrust)
-        self.raw: dict[str, list[bytes]] = {topic: [] for topic in CONNECTIONS if topic != SETPOINT}
-        for topic, (msg_type, _, _) in CONNECTIONS.items():
+        self.raw: dict[str, list[bytes]] = {
+            topic: [] for topic in self.connections if topic != SETPOINT
+        }
+        for topic, (msg_type, _, _) in self.connections.items():
             if topic != SETPOINT:
                 self.create_subscription(
                     msg_type, topic, self._recorder(topic), CHAIN_READER_QOS, raw=True
@@ -295,19 +297,21 @@ class _StopFlag:
             signal.signal(sig, handler)
 
 
-def expected_counts(steps: int) -> dict[str, int]:
+def expected_counts(steps: int, observer_thrust: str = "applied") -> dict[str, int]:
     """Messages published per chain topic in a run of `steps` samples: states 0..N, and the
     control side answers every state (also N, which the plant no longer integrates)."""
-    return {
+    counts = {
         POSE: steps + 1,
         TWIST: steps + 1,
         DISTURBANCE_ESTIMATE: steps + 1,
         CONTROL_WRENCH: steps + 1,
         THRUST_COMMAND: steps + 1,
-        THRUST_ALLOCATED: steps + 1,
         THRUST_APPLIED: steps,
         DISTURBANCE_TRUTH: steps,
     }
+    if observer_thrust == "allocated":
+        counts[THRUST_ALLOCATED] = steps + 1
+    return counts
 
 
 def run_graph(
@@ -354,7 +358,7 @@ def run_graph(
     env = ros_environment(domain_id, rt_priority if not lockstep else 0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
-    need = expected_counts(scn.steps)
+    need = expected_counts(scn.steps, scn.observer_thrust)
 
     context = Context()
     rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)

@@ -266,12 +266,19 @@ CONTROLLER = NodeContract(
 )
 
 
-def _allocator(v: Mapping[str, Any]) -> AllocationConfig:
-    return AllocationConfig(
+@dataclass(frozen=True)
+class AllocatorSettings:
+    config: AllocationConfig
+    publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
+
+
+def _allocator(v: Mapping[str, Any]) -> AllocatorSettings:
+    cfg = AllocationConfig(
         _thrusters(v),
         one_of("allocation.method", str(v["allocation.method"]), METHODS),
         tuple(vector("allocation.weights", v["allocation.weights"], 3)),
     )
+    return AllocatorSettings(cfg, bool(v["publish_allocated"]))
 
 
 ALLOCATOR = NodeContract(
@@ -289,6 +296,11 @@ ALLOCATOR = NodeContract(
             "clip",
             "clip (eq 22 per thruster), scale (keep direction) or qp (box least squares)",
             read_only=False,
+        ),
+        ParamSpec(
+            "publish_allocated",
+            False,
+            "publish B u on thrust/allocated (for an observer with thrust_source 'allocated')",
         ),
     ),
     _allocator,
@@ -422,6 +434,7 @@ def scenario_parameters(
             **_thruster_params(scn.allocation.thrusters),
             "allocation.weights": list(scn.allocation.weights),
             "allocation.method": scn.allocation.method,
+            "publish_allocated": scn.observer_thrust == "allocated",
         },
     }
 

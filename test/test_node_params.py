@@ -40,7 +40,8 @@ def test_scenario_parameters_rebuild_the_scenario_configs() -> None:
     np.testing.assert_array_equal(controller.config.law.K2, scn.controller.K2)
     np.testing.assert_array_equal(controller.initial_setpoint, scn.eta_d)
     allocator = ALLOCATOR.settings(params["allocator"])
-    np.testing.assert_array_equal(allocator.limits, [math.inf] * 3)
+    np.testing.assert_array_equal(allocator.config.limits, [math.inf] * 3)
+    assert allocator.publish_allocated is False  # only an observer fed what was sent needs it
 
 
 def test_defaults_are_the_paper_vessel_and_gains() -> None:

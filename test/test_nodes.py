@@ -188,20 +188,25 @@ def test_allocator_publishes_named_thruster_forces_with_the_same_stamp(ros) -> N
     node = AllocatorNode(
         context=ctx,
         namespace="/t_alloc",
-        parameter_overrides=_params(thrusters__max_thrust_N=[4.0, 4.0, 2.0]),
+        parameter_overrides=_params(
+            thrusters__max_thrust_N=[4.0, 4.0, 2.0], publish_allocated=True
+        ),
     )
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_alloc")
     wrench = probe.pub(WrenchStamped, "control/wrench")
     out = probe.listen(JointState, "thrust/command")
+    sent = probe.listen(WrenchStamped, "thrust/allocated")
     probe.wait_matched(executor, wrench)
     wrench.publish(wrench_msg([20.0, -3.0, 1.0], 7))
-    assert spin_until(executor, lambda: len(out) >= 1)
-    assert stamp_ns(out[0]) == 7
+    assert spin_until(executor, lambda: len(out) >= 1 and len(sent) >= 1)
+    assert stamp_ns(out[0]) == 7 == stamp_ns(sent[0])
     assert list(out[0].name) == ["stern_port", "stern_starboard", "bow"]
-    expected = allocate(AllocationConfig(node.settings.thrusters), [20.0, -3.0, 1.0]).u
+    cfg = AllocationConfig(node.settings.config.thrusters)
+    expected = allocate(cfg, [20.0, -3.0, 1.0]).u
     np.testing.assert_allclose(out[0].effort, expected)
     assert max(abs(np.asarray(out[0].effort)) - [4.0, 4.0, 2.0]) <= 1e-12
+    np.testing.assert_allclose(tau_from_wrench(sent[0]), cfg.B @ expected)  # B u, not the ask
 
 
 def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -> None:
