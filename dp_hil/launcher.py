@@ -83,11 +83,14 @@ CONNECTIONS: dict[str, tuple[type, int, int]] = {
 }
 
 
+# published only for an observer that reads it (allocator parameter publish_allocated)
+_ON_DEMAND: dict[str, tuple[type, int, int]] = {THRUST_ALLOCATED: (WrenchStamped, 1, 1)}
+
+
 def connections(observer_thrust: str) -> dict[str, tuple[type, int, int]]:
-    """CONNECTIONS with the observer counted on the thrust topic it reads (thrust/allocated
-    exists only for it: the allocator publishes it only then)."""
+    """CONNECTIONS with the observer counted on the thrust topic it reads."""
     topic = THRUST_SOURCE_TOPICS[observer_thrust]
-    msg_type, pubs, subs = CONNECTIONS.get(topic, (WrenchStamped, 1, 1))
+    msg_type, pubs, subs = {**CONNECTIONS, **_ON_DEMAND}[topic]
     return {**CONNECTIONS, topic: (msg_type, pubs, subs + 1)}
 
 

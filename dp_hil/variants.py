@@ -21,33 +21,22 @@ import numpy as np
 from dp_hil.scenario import Scenario, merged, read_scenario_data, scenario_from_dict
 
 ALLOCATIONS = ("clip", "scale", "qp")
-OBSERVER_VARIANTS: dict[str, dict[str, Any]] = {
-    "eq8": {
-        "observer_thrust": "commanded",
-        "fuzzy": {"enabled": False},
-        "reference_model": {"enabled": False},
-    },
-    "eq24": {
-        "observer_thrust": "applied",
-        "fuzzy": {"enabled": False},
-        "reference_model": {"enabled": False},
-    },
-    "eq24+fuzzy": {
-        "observer_thrust": "applied",
-        "fuzzy": {"enabled": True},
-        "reference_model": {"enabled": False},
-    },
-    "+refmodel": {
-        "observer_thrust": "applied",
-        "fuzzy": {"enabled": True},
-        "reference_model": {"enabled": True},
-    },
+# label -> (observer thrust input, fuzzy compensator, reference model)
+_OBSERVER_ROWS: dict[str, tuple[str, bool, bool]] = {
+    "eq8": ("commanded", False, False),
+    "eq24": ("applied", False, False),
+    "eq24+fuzzy": ("applied", True, False),
+    "+refmodel": ("applied", True, True),
     # beyond the paper's matrix: does a setpoint the thrusters can follow rescue eq 8?
-    "eq8+refmodel": {
-        "observer_thrust": "commanded",
-        "fuzzy": {"enabled": False},
-        "reference_model": {"enabled": True},
-    },
+    "eq8+refmodel": ("commanded", False, True),
+}
+OBSERVER_VARIANTS: dict[str, dict[str, Any]] = {
+    label: {
+        "observer_thrust": thrust,
+        "fuzzy": {"enabled": fuzzy},
+        "reference_model": {"enabled": reference},
+    }
+    for label, (thrust, fuzzy, reference) in _OBSERVER_ROWS.items()
 }
 COLUMNS = (
     ("settling_time_s", "settle [s]"),
