@@ -2,14 +2,14 @@
 
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 PACKAGE = "dp_hil"
 
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=["dp_plant", "dp_observer", "dp_control", "dp_allocation", "dp_hil"],
+    packages=find_packages(include=["dp_*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
@@ -31,7 +31,7 @@ setup(
             "observer = dp_observer.observer_node:main",
             "controller = dp_control.controller_node:main",
             "allocator = dp_allocation.allocator_node:main",
-            "recorder = dp_hil.recorder_node:main",
+            "recorder = dp_hil.bag.recorder_node:main",
             "dp-hil = dp_hil.cli:main",
         ],
     },

@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_hil.frames import FloatArray
-from dp_hil.validation import one_of
-from dp_plant.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
+from dp_common.arrays import FloatArray
+from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
+from dp_common.validation import one_of
 
 METHODS = ("clip", "scale", "qp")
 # faces of the thruster box the exact 'qp' solver enumerates (3^n); beyond this use a QP library

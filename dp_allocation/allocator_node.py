@@ -10,10 +10,10 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
 from dp_allocation.allocation import allocate
-from dp_hil.conversions import joint_state_msg, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.node_params import ALLOCATOR, AllocatorSettings
-from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.topics import CONTROL_WRENCH, THRUST_ALLOCATED, THRUST_COMMAND
+from dp_hil.ros.conversions import joint_state_msg, stamp_ns, tau_from_wrench, wrench_msg
+from dp_hil.ros.node import OK, WARN, DpNode, run_node
+from dp_hil.ros.topics import CONTROL_WRENCH, THRUST_ALLOCATED, THRUST_COMMAND
 
 
 class AllocatorNode(DpNode[AllocatorSettings]):

@@ -14,15 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_hil.frames import S_YAW, FloatArray, pose_error, rotation
-from dp_hil.validation import (
+from dp_common.arrays import FloatArray
+from dp_common.frames import S_YAW, pose_error, rotation
+from dp_common.validation import (
     matrix3,
     min_eigenvalue,
     require_diagonal,
     require_min_eigenvalue,
     require_positive_definite,
 )
-from dp_plant.vessel import VesselModel
+from dp_common.vessel import VesselModel
 
 
 @dataclass(frozen=True, eq=False)

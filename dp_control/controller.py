@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike
 
+from dp_common.arrays import FloatArray
 from dp_control import fuzzy as fz
 from dp_control.backstepping import BacksteppingConfig, control_law, velocity_error
 from dp_control.reference_model import (
@@ -21,7 +22,6 @@ from dp_control.reference_model import (
     initial_reference,
     reference_step,
 )
-from dp_hil.frames import FloatArray
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,7 +16,8 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 
 from dp_control.controller import ControllerState, adaptive_peak, controller_step
-from dp_hil.conversions import (
+from dp_hil.node_params import CONTROLLER, ControllerSettings
+from dp_hil.ros.conversions import (
     WORLD_FRAME,
     eta_from_pose,
     nu_from_twist,
@@ -24,10 +25,9 @@ from dp_hil.conversions import (
     tau_from_wrench,
     wrench_msg,
 )
-from dp_hil.node_params import CONTROLLER, ControllerSettings
-from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.qos import SETPOINT_QOS
-from dp_hil.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, POSE, SETPOINT, TWIST
+from dp_hil.ros.node import OK, WARN, DpNode, run_node
+from dp_hil.ros.qos import SETPOINT_QOS
+from dp_hil.ros.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, POSE, SETPOINT, TWIST
 
 _MAX_PENDING = 1000
 

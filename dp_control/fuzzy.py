@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_hil.frames import FloatArray
-from dp_hil.validation import positive, vector
+from dp_common.arrays import FloatArray
+from dp_common.validation import positive, vector
 
 
 @dataclass(frozen=True, eq=False)

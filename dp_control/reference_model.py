@@ -16,8 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_hil.frames import FloatArray, wrap_angle
-from dp_hil.validation import vector
+from dp_common.arrays import FloatArray
+from dp_common.frames import wrap_angle
+from dp_common.validation import vector
 
 MAX_STEP_S = 0.01
 

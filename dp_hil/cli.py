@@ -9,8 +9,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from dp_hil.metrics import compute_metrics, summary_lines
-from dp_hil.scenario import Scenario, load_scenario
+from dp_hil.analysis.metrics import compute_metrics, summary_lines
+from dp_hil.scenario.scenario import Scenario, load_scenario
 
 
 def _timing_args(p: argparse.ArgumentParser) -> None:
@@ -42,7 +42,7 @@ def report(scn: Scenario, metrics: dict[str, Any], as_json: bool) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from dp_hil.closed_loop import simulate
+    from dp_hil.sim.closed_loop import simulate
 
     scn = _load(args)
     traj = simulate(scn)
@@ -56,7 +56,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from dp_hil.launcher import RunError, run_graph
+    from dp_hil.graph.launcher import RunError, run_graph
 
     scn = _load(args)
     try:
@@ -85,7 +85,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     report(scn, result.metrics, args.json)
     bag = result.out_dir / "bag"
     if not args.no_record:
-        from dp_hil.report import analyze_bag
+        from dp_hil.analysis.report import analyze_bag
 
         _, bag_metrics, report_path = analyze_bag(bag, result.out_dir)
         live = {k: v for k, v in result.metrics.items() if k != "graph"}
@@ -98,7 +98,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not same:
             return 1
     if args.compare_simulate:
-        from dp_hil.closed_loop import simulate
+        from dp_hil.sim.closed_loop import simulate
 
         deviation = result.trajectory.max_deviation(simulate(scn))
         (result.out_dir / "deviation_from_simulate.json").write_text(
@@ -135,7 +135,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from dp_hil.report import analyze_bag
+    from dp_hil.analysis.report import analyze_bag
 
     bag_dir = args.bag if args.bag.is_dir() else args.bag.parent
     out = args.out or bag_dir.parent  # runs/<run>/bag -> runs/<run>/report.md, as `run` does
@@ -163,7 +163,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from dp_hil.report import compare_bags
+    from dp_hil.analysis.report import compare_bags
 
     out = args.out or Path("compare")
     metrics, path = compare_bags(args.bag_a, args.bag_b, out)
@@ -174,7 +174,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_bag(args: argparse.Namespace) -> int:
-    from dp_hil.bag import read_bag, repair
+    from dp_hil.bag.bagfile import read_bag, repair
 
     if args.action == "repair":
         before = read_bag(args.bag)
@@ -199,7 +199,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     import os
 
-    from dp_hil.replay import replay
+    from dp_hil.bag.replay import replay
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     sent = replay(
@@ -230,14 +230,14 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
 
 
 def cmd_variants(args: argparse.Namespace) -> int:
-    from dp_hil.variants import graph_runner, run_in_process, table, variant_scenarios
+    from dp_hil.analysis.variants import graph_runner, run_in_process, table, variant_scenarios
 
     runner = (
         graph_runner(args.out or Path("runs") / "variants", args.domain_id)
         if args.graph
         else run_in_process
     )
-    from dp_hil.launcher import RunError
+    from dp_hil.graph.launcher import RunError
 
     rows = []
     failed = []

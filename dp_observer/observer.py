@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_hil.frames import FloatArray
-from dp_hil.validation import matrix3, require_min_eigenvalue, require_positive_definite
-from dp_plant.vessel import VesselModel
+from dp_common.arrays import FloatArray
+from dp_common.validation import matrix3, require_min_eigenvalue, require_positive_definite
+from dp_common.vessel import VesselModel
 
 
 @dataclass(frozen=True, eq=False)

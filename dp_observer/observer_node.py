@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 
-from dp_hil.conversions import nu_from_twist, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.node_params import OBSERVER, ObserverSettings
-from dp_hil.node_runtime import OK, WARN, DpNode, run_node
-from dp_hil.topics import DISTURBANCE_ESTIMATE, THRUST_SOURCE_TOPICS, TWIST
+from dp_hil.ros.conversions import nu_from_twist, stamp_ns, tau_from_wrench, wrench_msg
+from dp_hil.ros.node import OK, WARN, DpNode, run_node
+from dp_hil.ros.topics import DISTURBANCE_ESTIMATE, THRUST_SOURCE_TOPICS, TWIST
 from dp_observer import observer
 
 # Samples kept while waiting for their partner message (a few seconds at 100 Hz).

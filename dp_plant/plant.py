@@ -10,10 +10,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_hil.frames import FloatArray
-from dp_hil.validation import vector
-from dp_plant.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
-from dp_plant.vessel import VesselModel, rk4_step
+from dp_common.arrays import FloatArray
+from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
+from dp_common.validation import vector
+from dp_common.vessel import VesselModel
+from dp_plant.dynamics import rk4_step
 
 
 @dataclass(frozen=True, eq=False)

@@ -25,7 +25,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from dp_hil.conversions import (
+from dp_hil.node_params import PLANT, PlantSettings
+from dp_hil.ros.conversions import (
     ns_to_time,
     pose_msg,
     stamp_ns,
@@ -33,11 +34,9 @@ from dp_hil.conversions import (
     twist_msg,
     wrench_msg,
 )
-from dp_hil.node_params import PLANT, PlantSettings
-from dp_hil.node_runtime import ERROR, OK, WARN, DpNode, run_node
-from dp_hil.qos import CLOCK_QOS, DIAGNOSTICS_QOS
-from dp_hil.scenario import period_ns
-from dp_hil.topics import (
+from dp_hil.ros.node import ERROR, OK, WARN, DpNode, run_node
+from dp_hil.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS
+from dp_hil.ros.topics import (
     CLOCK,
     DIAGNOSTICS,
     DISTURBANCE_TRUTH,
@@ -46,6 +45,7 @@ from dp_hil.topics import (
     THRUST_COMMAND,
     TWIST,
 )
+from dp_hil.scenario.scenario import period_ns
 from dp_plant.plant import PlantConfig, initial_state, plant_step
 
 # Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from dp_allocation.allocation import AllocationConfig, allocate, feasibility
-from dp_plant.thrusters import CS2_THRUSTERS, Thruster
+from dp_common.thrusters import CS2_THRUSTERS, Thruster
 
 LIMITED = tuple(
     Thruster(t.name, t.x, t.y, t.axis, lim)

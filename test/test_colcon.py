@@ -14,9 +14,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from dp_hil.conversions import stamp_ns, wrench_msg
-from dp_hil.launcher import NODE_MODULES, NodeProcess, stop_nodes
-from dp_hil.qos import CHAIN_QOS
+from dp_hil.graph.launcher import NODE_MODULES, NodeProcess, stop_nodes
+from dp_hil.ros.conversions import stamp_ns, wrench_msg
+from dp_hil.ros.qos import CHAIN_QOS
 from test.ros_helpers import private_context, spin_until
 
 pytestmark = pytest.mark.graph

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from dp_allocation.allocation import AllocationConfig
+from dp_common.thrusters import CS2_THRUSTERS, Thruster
+from dp_common.vessel import VesselModel
 from dp_control.backstepping import BacksteppingConfig
-from dp_hil.scenario import scenario_from_dict
+from dp_hil.scenario.scenario import scenario_from_dict
 from dp_observer.observer import ObserverConfig
 from dp_plant.plant import PlantConfig
-from dp_plant.thrusters import CS2_THRUSTERS, Thruster
-from dp_plant.vessel import VesselModel
 
 INVALID = [
     (lambda: VesselModel(M=[25.8, -1.0, 2.76]), r"M must be positive definite: lambda_min = -1"),

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from dp_common.frames import rotation
 from dp_control.backstepping import (
     BacksteppingConfig,
     control_law,
@@ -10,7 +11,6 @@ from dp_control.backstepping import (
     virtual_control,
     virtual_control_rate,
 )
-from dp_hil.frames import rotation
 
 CASES = [
     # eta, nu, eta_d, eta_d_dot

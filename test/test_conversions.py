@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
-from dp_hil.conversions import (
+from dp_hil.ros.conversions import (
     BODY_FRAME,
     WORLD_FRAME,
     eta_from_pose,

@@ -4,13 +4,13 @@ import subprocess
 import sys
 
 CORE_MODULES = [
-    "dp_hil.frames",
-    "dp_hil.validation",
-    "dp_hil.scenario",
-    "dp_hil.closed_loop",
-    "dp_hil.metrics",
-    "dp_plant.vessel",
-    "dp_plant.thrusters",
+    "dp_common.frames",
+    "dp_common.validation",
+    "dp_hil.scenario.scenario",
+    "dp_hil.sim.closed_loop",
+    "dp_hil.analysis.metrics",
+    "dp_plant.dynamics",
+    "dp_common.thrusters",
     "dp_plant.plant",
     "dp_observer.observer",
     "dp_control.backstepping",

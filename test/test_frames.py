@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from dp_hil.frames import (
+from dp_common.frames import (
     S_YAW,
     pose_error,
     quaternion_to_yaw,

@@ -13,9 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from dp_hil.closed_loop import simulate
-from dp_hil.conversions import stamp_ns
-from dp_hil.launcher import (
+from dp_hil.graph.launcher import (
     CONNECTIONS,
     NODE_MODULES,
     RunError,
@@ -25,9 +23,11 @@ from dp_hil.launcher import (
     stop_nodes,
 )
 from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
-from dp_hil.qos import DIAGNOSTICS_QOS
-from dp_hil.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
-from dp_hil.topics import POSE
+from dp_hil.ros.conversions import stamp_ns
+from dp_hil.ros.qos import DIAGNOSTICS_QOS
+from dp_hil.ros.topics import POSE
+from dp_hil.scenario.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
+from dp_hil.sim.closed_loop import simulate
 from test.ros_helpers import private_context, spin_until
 
 pytestmark = pytest.mark.graph

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from dp_hil.launcher import NODE_MODULES, RECORDER_MODULE
+from dp_hil.graph.launcher import NODE_MODULES, RECORDER_MODULE
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = ROOT / "launch" / "dp_hil.launch.py"

@@ -18,7 +18,7 @@ from dp_hil.node_params import (
     params_file_data,
     scenario_parameters,
 )
-from dp_hil.scenario import load_scenario
+from dp_hil.scenario.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config" / "scenarios" / "paper.yaml"

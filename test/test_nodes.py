@@ -22,7 +22,7 @@ from dp_allocation.allocation import AllocationConfig, allocate
 from dp_allocation.allocator_node import AllocatorNode
 from dp_control.backstepping import BacksteppingConfig, control_law
 from dp_control.controller_node import ControllerNode
-from dp_hil.conversions import (
+from dp_hil.ros.conversions import (
     eta_from_pose,
     joint_state_msg,
     nu_from_twist,
@@ -32,7 +32,7 @@ from dp_hil.conversions import (
     twist_msg,
     wrench_msg,
 )
-from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS
+from dp_hil.ros.qos import CHAIN_QOS, DIAGNOSTICS_QOS
 from dp_observer import observer
 from dp_observer.observer_node import ObserverNode
 from dp_plant.plant import PlantConfig, initial_state, plant_step

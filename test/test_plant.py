@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_matrix
+from dp_common.vessel import VesselModel
+from dp_plant.dynamics import rk4_step
 from dp_plant.plant import PlantConfig, initial_state, plant_step
-from dp_plant.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_matrix
-from dp_plant.vessel import VesselModel, rk4_step
 
 PAPER_B = np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.075, -0.075, 0.465]])
 

@@ -22,14 +22,14 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
-from dp_hil.analysis import load_run, reestimate
-from dp_hil.bag import BagWriter, read_bag, repair, type_hash
-from dp_hil.conversions import stamp_ns, wrench_msg
-from dp_hil.launcher import RunResult, expected_counts, ros_environment, run_graph, start_node
+from dp_hil.analysis.report import analyze_bag
+from dp_hil.analysis.runs import load_run, reestimate
+from dp_hil.bag.bagfile import BagWriter, read_bag, repair, type_hash
+from dp_hil.graph.launcher import RunResult, expected_counts, ros_environment, run_graph, start_node
 from dp_hil.node_params import params_file_data, params_yaml
-from dp_hil.qos import CHAIN_QOS
-from dp_hil.report import analyze_bag
-from dp_hil.scenario import load_scenario
+from dp_hil.ros.conversions import stamp_ns, wrench_msg
+from dp_hil.ros.qos import CHAIN_QOS
+from dp_hil.scenario.scenario import load_scenario
 from test.ros_helpers import private_context, spin_until
 
 pytestmark = pytest.mark.graph

@@ -5,10 +5,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dp_hil.closed_loop import simulate, simulate_with_adaptation
-from dp_hil.metrics import compute_metrics
-from dp_hil.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
-from dp_hil.variants import growing_signals, not_growing, run_in_process, table, variant_scenarios
+from dp_hil.analysis.metrics import compute_metrics
+from dp_hil.analysis.variants import (
+    growing_signals,
+    not_growing,
+    run_in_process,
+    table,
+    variant_scenarios,
+)
+from dp_hil.scenario.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
+from dp_hil.sim.closed_loop import simulate, simulate_with_adaptation
 
 SATURATED = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper_saturated.yaml"
 SMALL = SATURATED.with_name("cs2_small_thrusters.yaml")

@@ -6,11 +6,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from dp_hil.validation import one_of
-
-FloatArray = NDArray[np.float64]
+from dp_common.arrays import FloatArray
+from dp_common.validation import one_of
 
 AXES = ("surge", "sway")
 

@@ -16,8 +16,8 @@ import numpy as np
 
 from dp_allocation.allocation import allocate
 from dp_control.controller import ControllerState, adaptive_peak, controller_step
-from dp_hil.scenario import Scenario
-from dp_hil.trajectory import Trajectory
+from dp_hil.scenario.scenario import Scenario
+from dp_hil.sim.trajectory import Trajectory
 from dp_observer import observer
 from dp_plant.plant import initial_state, plant_step
 

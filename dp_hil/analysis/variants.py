@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from dp_hil.scenario import Scenario, merged, read_scenario_data, scenario_from_dict
+from dp_hil.scenario.scenario import Scenario, merged, read_scenario_data, scenario_from_dict
 
 ALLOCATIONS = ("clip", "scale", "qp")
 # label -> (observer thrust input, fuzzy compensator, reference model)
@@ -87,7 +87,7 @@ def growing_signals(scn: Scenario, horizon_s: float = BOUNDED_HORIZON_S) -> list
     In process (the lockstep graph reproduces it to 1e-9), so the verdict does not hang on
     whether a slow wind-up happens to show inside the table's own, shorter run.
     """
-    from dp_hil.closed_loop import simulate_with_adaptation
+    from dp_hil.sim.closed_loop import simulate_with_adaptation
 
     long_run = scn.with_timing(duration_s=max(horizon_s, scn.duration_s))
     traj, adaptive = simulate_with_adaptation(long_run)
@@ -121,8 +121,8 @@ def row_metrics(
 
 
 def run_in_process(scn: Scenario, horizon_s: float = BOUNDED_HORIZON_S) -> dict[str, Any]:
-    from dp_hil.closed_loop import simulate_with_adaptation
-    from dp_hil.metrics import compute_metrics
+    from dp_hil.analysis.metrics import compute_metrics
+    from dp_hil.sim.closed_loop import simulate_with_adaptation
 
     traj, adaptive = simulate_with_adaptation(scn)
     metrics = compute_metrics(traj, scn.eta_d)
@@ -132,7 +132,7 @@ def run_in_process(scn: Scenario, horizon_s: float = BOUNDED_HORIZON_S) -> dict[
 
 def graph_runner(out_dir: Path, domain_id: int | None) -> Callable[[Scenario], dict[str, Any]]:
     def run(scn: Scenario) -> dict[str, Any]:
-        from dp_hil.launcher import run_graph
+        from dp_hil.graph.launcher import run_graph
 
         safe = scn.name.replace("/", "_").replace("[", "_").replace("]", "").replace("+", "p")
         result = run_graph(scn, "lockstep", out_dir / safe, domain_id, progress=None)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dp_hil.frames import FloatArray
+from dp_common.arrays import FloatArray
 
 SIGNALS = ("t", "eta", "nu", "d_hat", "tau_cmd", "u_cmd", "u_applied", "tau_applied", "d_true")
 

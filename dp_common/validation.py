@@ -6,9 +6,9 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
+from dp_common.arrays import FloatArray
 
 
 def matrix3(name: str, value: ArrayLike) -> FloatArray:

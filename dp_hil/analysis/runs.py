@@ -17,16 +17,16 @@ import yaml
 from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message
 
-from dp_hil.bag import BagContents, read_bag
-from dp_hil.conversions import eta_from_pose
-from dp_hil.frames import FloatArray
-from dp_hil.metrics import compute_metrics
+from dp_common.arrays import FloatArray
+from dp_common.vessel import VesselModel
+from dp_hil.analysis.metrics import compute_metrics
+from dp_hil.analysis.samples import trajectory_from_samples
+from dp_hil.bag.bagfile import BagContents, read_bag
 from dp_hil.node_params import CONTROLLER, OBSERVER, PLANT
-from dp_hil.samples import trajectory_from_samples
-from dp_hil.topics import POSE, SETPOINT
-from dp_hil.trajectory import Trajectory
+from dp_hil.ros.conversions import eta_from_pose
+from dp_hil.ros.topics import POSE, SETPOINT
+from dp_hil.sim.trajectory import Trajectory
 from dp_observer import observer
-from dp_plant.vessel import VesselModel
 
 
 @dataclass

@@ -15,7 +15,8 @@ from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from numpy.typing import ArrayLike
 from sensor_msgs.msg import JointState
 
-from dp_hil.frames import FloatArray, quaternion_to_yaw, yaw_to_quaternion
+from dp_common.arrays import FloatArray
+from dp_common.frames import quaternion_to_yaw, yaw_to_quaternion
 
 WORLD_FRAME = "world_ned"
 BODY_FRAME = "base_link_frd"

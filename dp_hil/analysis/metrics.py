@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from dp_hil.frames import FloatArray
-from dp_hil.trajectory import Trajectory
+from dp_common.arrays import FloatArray
+from dp_hil.sim.trajectory import Trajectory
 
 # Settling band of the issue tracker's acceptance: 5 cm and 1 degree.
 SETTLE_POSITION_M = 0.05

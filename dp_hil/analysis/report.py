@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from dp_hil.analysis import RecordedRun, estimate_metrics, load_run, reestimate
-from dp_hil.figures import FIGURES, all_figures, disturbance
+from dp_hil.analysis.figures import FIGURES, all_figures, disturbance
+from dp_hil.analysis.runs import RecordedRun, estimate_metrics, load_run, reestimate
 
 
 def _table(rows: Sequence[tuple[str, Any]]) -> list[str]:

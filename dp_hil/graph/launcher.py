@@ -34,17 +34,16 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from dp_hil.conversions import (
+from dp_hil.analysis.metrics import compute_metrics
+from dp_hil.analysis.samples import trajectory_from_samples
+from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
+from dp_hil.ros.conversions import (
     eta_from_pose,
     pose_msg,
 )
-from dp_hil.metrics import compute_metrics
-from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
-from dp_hil.node_runtime import RT_PRIORITY_ENV
-from dp_hil.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
-from dp_hil.samples import trajectory_from_samples
-from dp_hil.scenario import Scenario
-from dp_hil.topics import (
+from dp_hil.ros.node import RT_PRIORITY_ENV
+from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
+from dp_hil.ros.topics import (
     CLOCK,
     CONTROL_WRENCH,
     DIAGNOSTICS,
@@ -58,7 +57,8 @@ from dp_hil.topics import (
     THRUST_SOURCE_TOPICS,
     TWIST,
 )
-from dp_hil.trajectory import Trajectory
+from dp_hil.scenario.scenario import Scenario
+from dp_hil.sim.trajectory import Trajectory
 
 NODE_MODULES = {
     "plant": "dp_plant.plant_node",
@@ -66,7 +66,7 @@ NODE_MODULES = {
     "controller": "dp_control.controller_node",
     "allocator": "dp_allocation.allocator_node",
 }
-RECORDER_MODULE = "dp_hil.recorder_node"
+RECORDER_MODULE = "dp_hil.bag.recorder_node"
 MODULES = {**NODE_MODULES, "recorder": RECORDER_MODULE}
 # topic -> (type, publishers, subscribers) the launcher must see before it starts the plant;
 # the launcher's own monitor is one of the subscribers, the observer's thrust input is added

@@ -18,11 +18,11 @@ from typing import Any
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-from dp_hil.bag import BagWriter, QosDict, qos_dict
+from dp_hil.bag.bagfile import BagWriter, QosDict, qos_dict
 from dp_hil.node_params import RECORDER, RecorderSettings
-from dp_hil.node_runtime import OK, DpNode, run_node
-from dp_hil.qos import LOSSLESS_READER_DEPTH
-from dp_hil.topics import CLOCK, DIAGNOSTICS
+from dp_hil.ros.node import OK, DpNode, run_node
+from dp_hil.ros.qos import LOSSLESS_READER_DEPTH
+from dp_hil.ros.topics import CLOCK, DIAGNOSTICS
 
 GLOBAL_TOPICS = (CLOCK, DIAGNOSTICS)
 # Reader queue: deep enough to ride out a lagging process and transient-local history bursts.

@@ -12,8 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from dp_hil.frames import FloatArray
-from dp_hil.trajectory import Trajectory
+from dp_common.arrays import FloatArray
+from dp_hil.sim.trajectory import Trajectory
 
 Series = tuple[str, Trajectory, FloatArray]  # (label, trajectory, eta_d)
 FIGURES = {

@@ -19,7 +19,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from dp_hil.params import NodeContract, ParamSpec
+from dp_common.params import NodeContract, ParamSpec
 
 T = TypeVar("T")
 

@@ -10,15 +10,15 @@ from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from dp_hil.conversions import (
+from dp_common.arrays import FloatArray
+from dp_hil.ros.conversions import (
     eta_from_pose,
     nu_from_twist,
     stamp_ns,
     tau_from_wrench,
     thrust_from_joint_state,
 )
-from dp_hil.frames import FloatArray
-from dp_hil.topics import (
+from dp_hil.ros.topics import (
     CONTROL_WRENCH,
     DISTURBANCE_ESTIMATE,
     DISTURBANCE_TRUTH,
@@ -27,7 +27,7 @@ from dp_hil.topics import (
     THRUST_COMMAND,
     TWIST,
 )
-from dp_hil.trajectory import Trajectory
+from dp_hil.sim.trajectory import Trajectory
 
 
 def _by_stamp(

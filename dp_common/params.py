@@ -1,6 +1,6 @@
 """ROS-free parameter specs: name, default, description, range, and whether it is tunable live.
 
-The rclpy side (`dp_hil.param_bridge`) declares these on a node and routes every change through
+The rclpy side (`dp_hil.ros.param_bridge`) declares these on a node and routes every change through
 the core's config validation.
 """
 

@@ -26,10 +26,10 @@ from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from dp_hil.param_bridge import ParameterBridge
-from dp_hil.params import NodeContract
-from dp_hil.qos import CHAIN_QOS, DIAGNOSTICS_QOS
-from dp_hil.topics import DIAGNOSTICS
+from dp_common.params import NodeContract
+from dp_hil.ros.param_bridge import ParameterBridge
+from dp_hil.ros.qos import CHAIN_QOS, DIAGNOSTICS_QOS
+from dp_hil.ros.topics import DIAGNOSTICS
 
 T = TypeVar("T")
 

@@ -16,17 +16,17 @@ import numpy as np
 import yaml
 
 from dp_allocation.allocation import AllocationConfig, Feasibility, feasibility
+from dp_common.arrays import FloatArray
+from dp_common.thrusters import CS2_THRUSTERS, Thruster
+from dp_common.validation import one_of, positive, vector
+from dp_common.vessel import CS2_D_DIAG, CS2_M_DIAG, VesselModel
 from dp_control.backstepping import BacksteppingConfig
 from dp_control.controller import ControllerConfig
 from dp_control.fuzzy import FuzzyConfig
 from dp_control.reference_model import ReferenceModelConfig
-from dp_hil.frames import FloatArray
-from dp_hil.topics import THRUST_SOURCE_TOPICS
-from dp_hil.validation import one_of, positive, vector
+from dp_hil.ros.topics import THRUST_SOURCE_TOPICS
 from dp_observer.observer import ObserverConfig
 from dp_plant.plant import PlantConfig
-from dp_plant.thrusters import CS2_THRUSTERS, Thruster
-from dp_plant.vessel import CS2_D_DIAG, CS2_M_DIAG, VesselModel
 
 OBSERVERS = ("nonlinear", "none")
 

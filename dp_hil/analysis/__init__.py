@@ -1,0 +1,1 @@
+"""Analysis of runs: samples -> trajectory, metrics, figures, report, variant tables."""

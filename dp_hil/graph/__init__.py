@@ -1,0 +1,1 @@
+"""The node graph as OS processes: launcher and lifecycle bring-up."""

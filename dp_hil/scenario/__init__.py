@@ -1,0 +1,1 @@
+"""Scenario files: the YAML case and its one mapping onto the nodes' parameters."""
