@@ -10,6 +10,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=["dp_*"]),
+    package_data={"dp_hil.graph": ["fastdds_discovery.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
@@ -32,6 +33,7 @@ setup(
             "controller = dp_control.controller_node:main",
             "allocator = dp_allocation.allocator_node:main",
             "recorder = dp_hil.bag.recorder_node:main",
+            "lifecycle_manager = dp_hil.graph.lifecycle:main",
             "dp-hil = dp_hil.cli:main",
         ],
     },

@@ -3,8 +3,8 @@
 # Use: ros2 run dp_hil <node> --ros-args --params-file <this file>
 /**/plant:
   ros__parameters:
-    vessel.M: [25.8, 0.0, 0.0, 0.0, 33.8, 0.0, 0.0, 0.0, 2.76]
-    vessel.D: [2.0, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.5]
+    vessel.M: [25.8, 33.8, 2.76]
+    vessel.D: [2.0, 7.0, 0.5]
     thrusters.names: [stern_port, stern_starboard, bow]
     thrusters.x: [-0.54, -0.54, 0.465]
     thrusters.y: [-0.075, 0.075, 0.0]
@@ -18,30 +18,30 @@
     initial.eta: [5.0, 5.0, 0.17453292519943295]
     initial.nu: [0.0, 0.0, 0.0]
     lockstep_timeout_s: 5.0
-    autostart: true
     use_sim_time: false
 /**/observer:
   ros__parameters:
-    vessel.M: [25.8, 0.0, 0.0, 0.0, 33.8, 0.0, 0.0, 0.0, 2.76]
-    vessel.D: [2.0, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.5]
-    gains.K0: [5.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 5.0]
+    vessel.M: [25.8, 33.8, 2.76]
+    vessel.D: [2.0, 7.0, 0.5]
+    gains.K0: [5.0, 5.0, 5.0]
     enabled: true
     thrust_source: applied
     use_sim_time: false
 /**/controller:
   ros__parameters:
-    vessel.M: [25.8, 0.0, 0.0, 0.0, 33.8, 0.0, 0.0, 0.0, 2.76]
-    vessel.D: [2.0, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 0.5]
-    gains.K1: [2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 2.0]
-    gains.K2: [7.0, 0.0, 0.0, 0.0, 7.0, 0.0, 0.0, 0.0, 7.0]
+    vessel.M: [25.8, 33.8, 2.76]
+    vessel.D: [2.0, 7.0, 0.5]
+    law: backstepping
+    gains.K1: [2.0, 2.0, 2.0]
+    gains.K2: [7.0, 7.0, 7.0]
     initial_setpoint: [10.0, 10.0, 0.0]
     fuzzy.enabled: false
     fuzzy.gamma_omega: 2.0
     fuzzy.K3: 0.5
     fuzzy.gamma_eps: 1.0
     fuzzy.K4: 1.0
-    fuzzy.centers: [-1.0, -0.5, 0.0, 0.5, 1.0]
     fuzzy.width: 0.5
+    fuzzy.centers: [-1.0, -0.5, 0.0, 0.5, 1.0]
     fuzzy.scale: [0.5, 0.5, 0.5]
     reference_model.enabled: false
     reference_model.omega: [0.2, 0.2, 0.3]

@@ -7,10 +7,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
-from sensor_msgs.msg import JointState
 
 from dp_allocation.allocation import allocate
-from dp_hil.node_params import ALLOCATOR, AllocatorSettings
+from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_hil.ros.conversions import joint_state_msg, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.ros.node import OK, WARN, DpNode, run_node
 from dp_hil.ros.topics import CONTROL_WRENCH, THRUST_ALLOCATED, THRUST_COMMAND
@@ -19,27 +18,32 @@ from dp_hil.ros.topics import CONTROL_WRENCH, THRUST_ALLOCATED, THRUST_COMMAND
 class AllocatorNode(DpNode[AllocatorSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("allocator", ALLOCATOR, **kwargs)
+        self.cleanup()
+
+    def configure(self) -> None:
+        self._pub = self.publisher(THRUST_COMMAND)
+        # only for an observer fed what was sent (observer_thrust 'allocated'; it checks its side)
+        self._allocated_pub = (
+            self.publisher(THRUST_ALLOCATED) if self.settings.publish_allocated else None
+        )
+        self.subscription(CONTROL_WRENCH, self._on_wrench)
+        self.expect_input(CONTROL_WRENCH)
+
+    def cleanup(self) -> None:
         self._allocated = 0
         self._saturated = 0
         self._bad = 0
-        self._pub = self.chain_publisher(JointState, THRUST_COMMAND)
-        # only for an observer fed what was sent (observer_thrust 'allocated'; it checks its side)
-        self._allocated_pub = (
-            self.chain_publisher(WrenchStamped, THRUST_ALLOCATED, readers=0)
-            if self.settings.publish_allocated
-            else None
-        )
-        self.chain_subscription(WrenchStamped, CONTROL_WRENCH, self._on_wrench)
-        self.expect_input(CONTROL_WRENCH)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         self.mark_input(CONTROL_WRENCH)
+        if not self.active:
+            return
         cfg = self.settings.config
         try:
             result = allocate(cfg, tau_from_wrench(msg))
         except ValueError as exc:
             self._bad += 1
-            self.get_logger().warning(f"ignored wrench: {exc}")
+            self.log.warning(f"ignored wrench: {exc}")
             return
         self._allocated += 1
         self._saturated += int(result.saturated)

@@ -1,14 +1,27 @@
-"""ROS-free parameter specs: name, default, description, range, and whether it is tunable live.
+"""ROS-free parameter contracts: name, default, description, range, whether tunable live.
 
-The rclpy side (`dp_hil.ros.param_bridge`) declares these on a node and routes every change through
-the core's config validation.
+Each subsystem declares its node's contract next to its core (`dp_plant/params.py`, ...): the
+parameters and the one builder that turns their values into the core's validated config. The
+rclpy side (`dp_hil.ros.param_bridge`) declares them on a node and routes every change through
+that builder; the scenario files and the in-process loop go through the same builders, so the
+graph and the loop cannot drift. Defaults come from the core's config dataclass (`default_of`),
+so each default exists once, next to what it configures.
+
+Values are ROS parameter types: bool, int, float, str, and flat lists of float or str
+(matrices: 3 diagonal or 9 row-major entries).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import MISSING, dataclass, fields
 from typing import Any, Generic, TypeVar
+
+import numpy as np
+
+from dp_common.thrusters import CS2_THRUSTERS, Thruster
+from dp_common.vessel import VesselModel
 
 ParamValue = bool | int | float | str | list[float] | list[str]
 T = TypeVar("T")
@@ -16,7 +29,10 @@ T = TypeVar("T")
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One ROS parameter. read_only: fixed after start (vessel geometry); else tunable live."""
+    """One ROS parameter. read_only: fixed after start (vessel geometry); else tunable live.
+
+    choices: the allowed values of a string parameter (also shown in its description).
+    """
 
     name: str
     default: ParamValue
@@ -24,6 +40,41 @@ class ParamSpec:
     read_only: bool = True
     min_value: float | None = None
     max_value: float | None = None
+    choices: tuple[str, ...] | None = None
+
+    def coerce(self, value: Any, where: str | None = None) -> ParamValue:
+        """value as this parameter's ROS type; a wrong type is an error naming `where`."""
+        name = where or self.name
+        d = self.default
+        if isinstance(d, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"{name}: expected true or false, got {value!r}")
+            return value
+        if isinstance(d, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{name}: expected an integer, got {value!r}")
+            return value
+        if isinstance(d, float):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{name}: expected a number, got {value!r}")
+            return float(value)
+        if isinstance(d, str):
+            if not isinstance(value, str):
+                raise ValueError(f"{name}: expected a string, got {value!r}")
+            if self.choices is not None and value not in self.choices:
+                raise ValueError(f"{name} must be one of {list(self.choices)}, got {value!r}")
+            return value
+        if d and isinstance(d[0], str):
+            if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
+                raise ValueError(f"{name}: expected a list of strings, got {value!r}")
+            return [str(v) for v in value]
+        try:
+            flat = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name}: expected numbers, got {value!r}") from exc
+        if any(isinstance(v, bool) for v in np.asarray(value, dtype=object).reshape(-1)):
+            raise ValueError(f"{name}: expected numbers, got {value!r}")
+        return [float(v) for v in flat]
 
 
 @dataclass(frozen=True)
@@ -33,6 +84,12 @@ class NodeContract(Generic[T]):
     node_name: str
     specs: tuple[ParamSpec, ...]
     build: Callable[[Mapping[str, Any]], T]
+
+    def spec(self, name: str) -> ParamSpec:
+        for s in self.specs:
+            if s.name == name:
+                return s
+        raise ValueError(f"{self.node_name}: unknown parameter {name!r}")
 
     def defaults(self) -> dict[str, Any]:
         return {s.name: s.default for s in self.specs}
@@ -52,6 +109,12 @@ class NodeContract(Generic[T]):
 
     def validated(self, values: Mapping[str, Any]) -> T:
         """build(values), with the offending parameter names in front of the error."""
+        for spec in self.specs:
+            if spec.choices is not None and values.get(spec.name) not in spec.choices:
+                raise ValueError(
+                    f"{self.node_name}: parameter {spec.name} must be one of "
+                    f"{list(spec.choices)}, got {values.get(spec.name)!r}"
+                )
         try:
             return self.build(values)
         except (ValueError, TypeError) as exc:
@@ -59,11 +122,103 @@ class NodeContract(Generic[T]):
             prefix = f"parameter {', '.join(names)}: " if names else ""
             raise ValueError(f"{self.node_name}: {prefix}{exc}") from exc
 
-    def settings(self, overrides: Mapping[str, Any] | None = None) -> T:
-        """Settings from the defaults updated with overrides (unknown names are an error)."""
+    def values(self, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """Every parameter's value: the defaults updated with overrides, each of its ROS type."""
         values = self.defaults()
         for name, value in (overrides or {}).items():
-            if name not in values:
-                raise ValueError(f"{self.node_name}: unknown parameter {name!r}")
-            values[name] = value
-        return self.validated(values)
+            values[name] = self.spec(name).coerce(value)
+        return values
+
+    def settings(self, overrides: Mapping[str, Any] | None = None) -> T:
+        """Settings from the defaults updated with overrides (unknown names are an error)."""
+        return self.validated(self.values(overrides))
+
+
+def default_of(cls: type, name: str) -> Any:
+    """The default of field `name` of the (config) dataclass `cls`, from its default factory."""
+    for f in fields(cls):
+        if f.name == name:
+            if f.default is not MISSING:
+                return f.default
+            if f.default_factory is not MISSING:
+                return f.default_factory()
+            break
+    raise ValueError(f"{cls.__name__}.{name} has no default")
+
+
+def flat(value: Any) -> list[float]:
+    """A matrix or vector as the flat double array a ROS parameter holds."""
+    return [float(v) for v in np.asarray(value, dtype=float).reshape(-1)]
+
+
+def diagonal(value: Any) -> list[float]:
+    """The diagonal of a matrix default (what a 3-entry matrix parameter means)."""
+    return flat(np.diag(np.asarray(value, dtype=float)))
+
+
+# --- specs shared by several contracts: the vessel model and the thruster set ---------------
+_DEFAULT_MODEL = VesselModel()
+
+
+def vessel_specs(meaning: str) -> tuple[ParamSpec, ...]:
+    return (
+        ParamSpec(
+            "vessel.M",
+            diagonal(_DEFAULT_MODEL.M),
+            f"{meaning} inertia M incl. added mass: 3 diagonal or 9 row-major",
+        ),
+        ParamSpec("vessel.D", diagonal(_DEFAULT_MODEL.D), f"{meaning} damping D: 3 diagonal or 9"),
+    )
+
+
+def vessel_model(v: Mapping[str, Any]) -> VesselModel:
+    return VesselModel(np.asarray(v["vessel.M"], float), np.asarray(v["vessel.D"], float))
+
+
+def thruster_specs(limit_meaning: str) -> tuple[ParamSpec, ...]:
+    return (
+        ParamSpec("thrusters.names", [t.name for t in CS2_THRUSTERS], "thruster names, in order"),
+        ParamSpec("thrusters.x", [t.x for t in CS2_THRUSTERS], "x of each thruster from CG [m]"),
+        ParamSpec("thrusters.y", [t.y for t in CS2_THRUSTERS], "y (starboard) from CG [m]"),
+        ParamSpec("thrusters.axis", [t.axis for t in CS2_THRUSTERS], "surge or sway per thruster"),
+        ParamSpec(
+            "thrusters.max_thrust_N",
+            [t.max_thrust_N for t in CS2_THRUSTERS],
+            f"|T| limit [N]: {limit_meaning}",
+        ),
+    )
+
+
+def thruster_params(thrusters: Sequence[Thruster]) -> dict[str, Any]:
+    """The thruster_specs values of a thruster set."""
+    return {
+        "thrusters.names": [t.name for t in thrusters],
+        "thrusters.x": [float(t.x) for t in thrusters],
+        "thrusters.y": [float(t.y) for t in thrusters],
+        "thrusters.axis": [t.axis for t in thrusters],
+        "thrusters.max_thrust_N": [float(t.max_thrust_N) for t in thrusters],
+    }
+
+
+def thrusters_from(v: Mapping[str, Any]) -> tuple[Thruster, ...]:
+    names = list(v["thrusters.names"])
+    arrays = {k: list(v[f"thrusters.{k}"]) for k in ("x", "y", "axis", "max_thrust_N")}
+    for key, values in arrays.items():
+        if len(values) != len(names):
+            raise ValueError(
+                f"thrusters.{key}: expected {len(names)} entries (one per thrusters.names), "
+                f"got {len(values)}"
+            )
+    return tuple(
+        Thruster(str(n), float(x), float(y), str(a), float(m))
+        for n, x, y, a, m in zip(
+            names, arrays["x"], arrays["y"], arrays["axis"], arrays["max_thrust_N"], strict=True
+        )
+    )
+
+
+def finite_non_negative(name: str, value: Any) -> float:
+    x = float(value)
+    if not (math.isfinite(x) and x >= 0.0):
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return x

@@ -48,6 +48,19 @@ class BacksteppingConfig:
         object.__setattr__(self, "K1", k1)
         object.__setattr__(self, "K2", k2)
 
+    def force(
+        self,
+        eta: ArrayLike,
+        nu: ArrayLike,
+        d_hat: ArrayLike,
+        eta_d: ArrayLike,
+        eta_d_dot: ArrayLike,
+        eta_d_ddot: ArrayLike,
+    ) -> tuple[FloatArray, FloatArray]:
+        """The `ControlLaw` protocol: (tau of eq 15, z2 of eq 14)."""
+        tau = control_law(self, eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
+        return tau, velocity_error(self, eta, nu, eta_d, eta_d_dot)
+
 
 def virtual_control(
     K1: FloatArray, eta: ArrayLike, eta_d: ArrayLike, eta_d_dot: ArrayLike = (0.0, 0.0, 0.0)

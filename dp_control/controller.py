@@ -9,13 +9,13 @@ time between samples (from stamps in the node), so the node and the in-process l
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
 from dp_control import fuzzy as fz
-from dp_control.backstepping import BacksteppingConfig, control_law, velocity_error
 from dp_control.reference_model import (
     ReferenceModelConfig,
     ReferenceState,
@@ -24,9 +24,24 @@ from dp_control.reference_model import (
 )
 
 
+class ControlLaw(Protocol):
+    """A DP control law: the generalized force demand for one sample, and the velocity error
+    that drives the fuzzy compensator (z2 of eq 14 for backstepping). Body frame, (3,) each."""
+
+    def force(
+        self,
+        eta: ArrayLike,
+        nu: ArrayLike,
+        d_hat: ArrayLike,
+        eta_d: ArrayLike,
+        eta_d_dot: ArrayLike,
+        eta_d_ddot: ArrayLike,
+    ) -> tuple[FloatArray, FloatArray]: ...
+
+
 @dataclass(frozen=True, eq=False)
 class ControllerConfig:
-    law: BacksteppingConfig
+    law: ControlLaw  # backstepping (eq 12-15) today; chosen by the controller's `law` parameter
     fuzzy: fz.FuzzyConfig | None = None  # None: eq (15), no saturation compensation
     reference: ReferenceModelConfig | None = None  # None: eta_d is the setpoint
 
@@ -73,8 +88,7 @@ def controller_step(
             weights = fz.initial_fuzzy(cfg.fuzzy)
         elif state.last_z2 is not None and dt is not None and dt > 0:
             weights = fz.update(cfg.fuzzy, weights, state.last_z2, dt)
-    tau = control_law(cfg.law, eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
-    z2 = velocity_error(cfg.law, eta, nu, eta_d, eta_d_dot)
+    tau, z2 = cfg.law.force(eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
     comp = (
         fz.compensation(cfg.fuzzy, weights, z2)
         if cfg.fuzzy is not None and weights is not None

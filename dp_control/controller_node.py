@@ -13,10 +13,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped
 
 from dp_control.controller import ControllerState, adaptive_peak, controller_step
-from dp_hil.node_params import CONTROLLER, ControllerSettings
+from dp_control.params import CONTROLLER, ControllerSettings
 from dp_hil.ros.conversions import (
     WORLD_FRAME,
     eta_from_pose,
@@ -26,7 +26,6 @@ from dp_hil.ros.conversions import (
     wrench_msg,
 )
 from dp_hil.ros.node import OK, WARN, DpNode, run_node
-from dp_hil.ros.qos import SETPOINT_QOS
 from dp_hil.ros.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, POSE, SETPOINT, TWIST
 
 _MAX_PENDING = 1000
@@ -35,6 +34,18 @@ _MAX_PENDING = 1000
 class ControllerNode(DpNode[ControllerSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", CONTROLLER, **kwargs)
+        self.cleanup()
+
+    def configure(self) -> None:
+        self._pub = self.publisher(CONTROL_WRENCH)
+        self.subscription(POSE, self._input(POSE, eta_from_pose))
+        self.subscription(TWIST, self._input(TWIST, nu_from_twist))
+        self.subscription(DISTURBANCE_ESTIMATE, self._input(DISTURBANCE_ESTIMATE, tau_from_wrench))
+        # the operator's setpoint may come at any time, or never (initial_setpoint)
+        self.subscription(SETPOINT, self._on_setpoint, writers=0)
+        self.expect_input(POSE, TWIST, DISTURBANCE_ESTIMATE)
+
+    def cleanup(self) -> None:
         self._eta_d = self.settings.initial_setpoint
         self._inputs_by_topic: dict[str, dict[int, np.ndarray]] = {
             POSE: {},
@@ -48,20 +59,12 @@ class ControllerNode(DpNode[ControllerSettings]):
         self._computed = 0
         self._compute_ms: deque[float] = deque(maxlen=1000)
         self._rejected_setpoints = 0
-        self._pub = self.chain_publisher(WrenchStamped, CONTROL_WRENCH)
-        self.chain_subscription(PoseStamped, POSE, self._input(POSE, eta_from_pose))
-        self.chain_subscription(TwistStamped, TWIST, self._input(TWIST, nu_from_twist))
-        self.chain_subscription(
-            WrenchStamped, DISTURBANCE_ESTIMATE, self._input(DISTURBANCE_ESTIMATE, tau_from_wrench)
-        )
-        self.create_subscription(PoseStamped, SETPOINT, self._on_setpoint, SETPOINT_QOS)
-        self.expect_input(POSE, TWIST, DISTURBANCE_ESTIMATE)
 
     def _input(self, topic: str, convert: Any) -> Any:
         def callback(msg: Any) -> None:
             self.mark_input(topic)
             stamp = stamp_ns(msg)
-            if stamp > self._last_stamp:
+            if self.active and stamp > self._last_stamp:
                 self._inputs_by_topic[topic][stamp] = convert(msg)
                 self._compute(stamp)
 
@@ -70,12 +73,12 @@ class ControllerNode(DpNode[ControllerSettings]):
     def _on_setpoint(self, msg: PoseStamped) -> None:
         if msg.header.frame_id not in ("", WORLD_FRAME):
             self._rejected_setpoints += 1
-            self.get_logger().error(
+            self.log.error(
                 f"setpoint ignored: frame_id {msg.header.frame_id!r}, expected {WORLD_FRAME!r}"
             )
             return
         self._eta_d = eta_from_pose(msg)
-        self.get_logger().info(f"setpoint eta_d = {np.round(self._eta_d, 4).tolist()}")
+        self.log.info(f"setpoint eta_d = {np.round(self._eta_d, 4).tolist()}")
 
     def _compute(self, stamp: int) -> None:
         inputs = self._inputs_by_topic
@@ -86,7 +89,7 @@ class ControllerNode(DpNode[ControllerSettings]):
         eta, nu, d_hat = (inputs[t].pop(stamp) for t in (POSE, TWIST, DISTURBANCE_ESTIMATE))
         if self._eta_d is None:
             self._eta_d = eta.copy()
-            self.get_logger().info(f"no setpoint yet: holding {np.round(eta, 4).tolist()}")
+            self.log.info(f"no setpoint yet: holding {np.round(eta, 4).tolist()}")
         out, self._state = controller_step(
             self.settings.config, self._state, stamp * 1e-9, eta, nu, d_hat, self._eta_d
         )

@@ -113,11 +113,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
+    from dp_hil.scenario.params_file import params_file_data, params_yaml
 
     scn = _load(args)
     data = params_file_data(
-        scenario_parameters(scn, args.mode, autostart=True),
+        scn.graph_parameters(args.mode),
         args.namespace,
         use_sim_time=args.mode == "lockstep",
     )

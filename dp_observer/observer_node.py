@@ -1,7 +1,9 @@
 """Observer node: d_hat_k from state/twist and the thrust of each sample, matched by stamp.
 
-For stamp k+1 it needs nu_k+1 and the thrust that acted over [t_k, t_k+1] (stamped k):
-thrust/applied (eq 24, default) or control/wrench (eq 8, commanded). dt comes from the stamps.
+For stamp k+1 it needs nu_k+1 and the thrust that acted over [t_k, t_k+1] (stamped k): from
+the topic the topic table gives for its thrust_source (thrust/applied: eq 24, default;
+thrust/allocated; control/wrench: eq 8). dt comes from the stamps. The sample-by-sample
+update is `dp_observer.driver.track`, shared with the in-process loop and the bag re-estimate.
 """
 
 from __future__ import annotations
@@ -12,11 +14,11 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 
-from dp_hil.node_params import OBSERVER, ObserverSettings
 from dp_hil.ros.conversions import nu_from_twist, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.ros.node import OK, WARN, DpNode, run_node
-from dp_hil.ros.topics import DISTURBANCE_ESTIMATE, THRUST_SOURCE_TOPICS, TWIST
-from dp_observer import observer
+from dp_hil.ros.topics import DISTURBANCE_ESTIMATE, TWIST, thrust_source_topic
+from dp_observer.driver import ObserverTrack, retuned, track
+from dp_observer.params import OBSERVER, ObserverSettings
 
 # Samples kept while waiting for their partner message (a few seconds at 100 Hz).
 _MAX_PENDING = 1000
@@ -25,66 +27,65 @@ _MAX_PENDING = 1000
 class ObserverNode(DpNode[ObserverSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("observer", OBSERVER, **kwargs)
-        self._thrust_topic = THRUST_SOURCE_TOPICS[self.settings.thrust_source]
+        self._cfg = self.settings.config
+        self.cleanup()
+
+    def configure(self) -> None:
+        self._thrust_topic = thrust_source_topic(self.settings.thrust_source)
+        self._pub = self.publisher(DISTURBANCE_ESTIMATE)
+        self.subscription(TWIST, self._on_twist)
+        self.subscription(self._thrust_topic, self._on_thrust)
+        self.expect_input(TWIST, self._thrust_topic)
+
+    def cleanup(self) -> None:
+        self._thrust_topic = thrust_source_topic(self.settings.thrust_source)
         self._twists: dict[int, np.ndarray] = {}
         self._thrusts: dict[int, np.ndarray] = {}
-        self._cfg = self.settings.config
-        self._q: observer.ObserverState | None = None
-        self._last: tuple[int, np.ndarray] | None = None  # (stamp, nu) of the last estimate
+        self._track: ObserverTrack | None = None
+        self._last_stamp: int | None = None
         self._held_thrust: np.ndarray | None = None
         self._missing_thrust = 0
         self._estimates = 0
-        self._pub = self.chain_publisher(WrenchStamped, DISTURBANCE_ESTIMATE)
-        self.chain_subscription(TwistStamped, TWIST, self._on_twist)
-        self.chain_subscription(WrenchStamped, self._thrust_topic, self._on_thrust)
-        self.expect_input(TWIST, self._thrust_topic)
 
     def _on_twist(self, msg: TwistStamped) -> None:
         self.mark_input(TWIST)
         stamp = stamp_ns(msg)
-        if self._last is None or stamp > self._last[0]:
+        if self.active and (self._last_stamp is None or stamp > self._last_stamp):
             self._twists[stamp] = nu_from_twist(msg)
             self._advance()
 
     def _on_thrust(self, msg: WrenchStamped) -> None:
         self.mark_input(self._thrust_topic)
         stamp = stamp_ns(msg)
-        if self._last is None or stamp >= self._last[0]:
+        if self.active and (self._last_stamp is None or stamp >= self._last_stamp):
             self._thrusts[stamp] = tau_from_wrench(msg)
             self._advance()
 
     def _advance(self) -> None:
         """Estimate every twist sample whose predecessor's thrust is known, in stamp order."""
-        cfg = self._cfg
         while self._twists:
             stamp = min(self._twists)
             nu = self._twists[stamp]
-            if cfg is None:
-                d_hat = np.zeros(3)
-            elif self._q is None or self._last is None:
-                self._q = observer.initial_state(cfg, nu)
-                d_hat = observer.estimate(cfg, self._q, nu)
-            else:
-                last_stamp, last_nu = self._last
-                tau = self._thrusts.pop(last_stamp, None)
+            tau, dt = None, 0.0
+            if self._last_stamp is not None and self._cfg is not None:
+                tau = self._thrusts.pop(self._last_stamp, None)
                 if tau is None:
                     if len(self._twists) < 3 or self._held_thrust is None:
                         return  # wait for the thrust of the previous sample
                     tau = self._held_thrust  # it never came: hold the previous one
                     self._missing_thrust += 1
                 self._held_thrust = tau
-                dt = (stamp - last_stamp) * 1e-9
-                self._q = observer.propagate(cfg, self._q, last_nu, nu, tau, dt)
-                d_hat = observer.estimate(cfg, self._q, nu)
+                dt = (stamp - self._last_stamp) * 1e-9
+            d_hat, self._track = track(self._cfg, self._track, nu, tau, dt)
             del self._twists[stamp]
-            self._last = (stamp, nu)
+            self._last_stamp = stamp
             self._estimates += 1
             self._pub.publish(wrench_msg(d_hat, stamp))
         self._drop_old()
 
     def _drop_old(self) -> None:
-        if self._last is not None:
-            for old in [s for s in self._thrusts if s < self._last[0]]:
+        if self._last_stamp is not None:
+            for old in [s for s in self._thrusts if s < self._last_stamp]:
                 del self._thrusts[old]
         for pending in (self._twists, self._thrusts):
             while len(pending) > _MAX_PENDING:
@@ -93,9 +94,8 @@ class ObserverNode(DpNode[ObserverSettings]):
     def on_settings(self, settings: ObserverSettings) -> None:
         # A new K0 keeps the current estimate: re-seed q so that d_hat does not jump.
         old, new = self._cfg, settings.config
-        if old is not None and new is not None and self._q is not None and self._last is not None:
-            nu = self._last[1]
-            self._q = observer.initial_state(new, nu, observer.estimate(old, self._q, nu))
+        if old is not None and new is not None and self._track is not None:
+            self._track = retuned(old, new, self._track)
         self._cfg = new
 
     def health(self) -> tuple[int, str, dict[str, Any]]:

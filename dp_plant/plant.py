@@ -6,6 +6,7 @@ This is what a real vessel replaces in a HIL rig: thruster command in, measured 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -15,19 +16,20 @@ from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits
 from dp_common.validation import vector
 from dp_common.vessel import VesselModel
 from dp_plant.dynamics import rk4_step
+from dp_plant.environment import ConstantDisturbance, Environment
 
 
 @dataclass(frozen=True, eq=False)
 class PlantConfig:
-    """The true vessel: model, thrusters with their physical limits, constant disturbance d.
+    """The true vessel: model, thrusters with their physical limits, the environment.
 
-    d: body-frame disturbance force [N, N, N m] of eq (2), constant (the paper's case).
+    environment: the disturbance model (`dp_plant.environment`); the paper's constant d.
     substeps: RK4 sub-steps per sample period.
     """
 
     model: VesselModel = field(default_factory=VesselModel)
     thrusters: tuple[Thruster, ...] = CS2_THRUSTERS
-    d: FloatArray = field(default_factory=lambda: np.zeros(3))
+    environment: Environment = field(default_factory=ConstantDisturbance)
     substeps: int = 4
     B: FloatArray = field(init=False, repr=False)
     limits: FloatArray = field(init=False, repr=False)
@@ -38,7 +40,6 @@ class PlantConfig:
         names = [t.name for t in self.thrusters]
         if len(set(names)) != len(names):
             raise ValueError(f"thrusters: names must be unique, got {names}")
-        object.__setattr__(self, "d", vector("disturbance d", self.d, 3))
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
         object.__setattr__(self, "B", thrust_matrix(self.thrusters))
@@ -51,10 +52,12 @@ class PlantConfig:
 
 @dataclass(frozen=True, eq=False)
 class PlantState:
-    """eta [m, m, rad] in world_ned and nu [m/s, m/s, rad/s] in base_link_frd, each (3,)."""
+    """eta [m, m, rad] in world_ned and nu [m/s, m/s, rad/s] in base_link_frd, each (3,);
+    environment: the environment model's own state (random generators, filters)."""
 
     eta: FloatArray
     nu: FloatArray
+    environment: Any = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,13 +70,12 @@ class PlantStep:
     d: FloatArray  # disturbance acting over the period, shape (3,)
 
 
-def initial_state(eta0: ArrayLike, nu0: ArrayLike = (0.0, 0.0, 0.0)) -> PlantState:
-    return PlantState(vector("initial eta", eta0, 3), vector("initial nu", nu0, 3))
-
-
-def disturbance(cfg: PlantConfig, t: float) -> FloatArray:
-    """d(t) in body frame; constant in this model."""
-    return cfg.d.copy()
+def initial_state(
+    cfg: PlantConfig, eta0: ArrayLike, nu0: ArrayLike = (0.0, 0.0, 0.0), seed: int = 0
+) -> PlantState:
+    return PlantState(
+        vector("initial eta", eta0, 3), vector("initial nu", nu0, 3), cfg.environment.initial(seed)
+    )
 
 
 def plant_step(
@@ -90,6 +92,6 @@ def plant_step(
         raise ValueError(f"thruster command must be finite, got {u.tolist()}")
     u_applied = saturate(u, cfg.limits)
     tau_applied = cfg.B @ u_applied
-    d = disturbance(cfg, t)
+    d, env = cfg.environment.step(state.environment, t, dt, state.eta, state.nu)
     eta, nu = rk4_step(state.eta, state.nu, tau_applied, d, cfg.model, dt, cfg.substeps)
-    return PlantStep(PlantState(eta, nu), u_applied, tau_applied, d)
+    return PlantStep(PlantState(eta, nu, env), u_applied, tau_applied, d)

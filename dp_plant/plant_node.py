@@ -1,14 +1,20 @@
-"""Plant node: the simulated vessel and the HIL clock.
+"""Plant node: the simulated vessel and the HIL clock, a managed (lifecycle) node.
 
 Publishes the sensor sample k (state/pose, state/twist, and /clock in lockstep) stamped
 epoch + k * period, applies the thruster command for stamp k over [t_k, t_k+1] and publishes
 what it applied (thrust/applied, B tau_p) and the true disturbance, both stamped k.
+- activate: the loop starts (or resumes) with the sample in progress. The launcher or
+  lifecycle_manager activates the plant last, once the control side is active.
 - realtime: a steady-clock timer ticks every period; the command for k must arrive before tick
   k+1, else it is a deadline miss and the previous command is held (zero-order hold). The
-  schedule starts when the command for sample 0 arrives: that first round trip carries DDS
-  matching and first-call costs and says nothing about the loop's timing.
+  schedule starts when the command for the sample in progress arrives: that first round trip
+  carries DDS matching and first-call costs and says nothing about the loop's timing.
 - lockstep: step k is integrated when the command for k arrives; a command missing for
   lockstep_timeout_s is reported (log + /diagnostics) and the plant keeps waiting.
+- deactivate (safe state): the thrusters go to zero. The period in progress is completed with
+  zero thrust (realtime: at its tick, so within one period; lockstep: at once), its
+  thrust/applied says so, and the loop pauses until the next activation.
+- after duration_s the plant deactivates itself: `ros2 lifecycle get` says inactive.
 """
 
 from __future__ import annotations
@@ -19,13 +25,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rclpy.publisher import Publisher
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 
-from dp_hil.node_params import PLANT, PlantSettings
 from dp_hil.ros.conversions import (
     ns_to_time,
     pose_msg,
@@ -35,44 +39,48 @@ from dp_hil.ros.conversions import (
     wrench_msg,
 )
 from dp_hil.ros.node import ERROR, OK, WARN, DpNode, run_node
-from dp_hil.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS
 from dp_hil.ros.topics import (
     CLOCK,
-    DIAGNOSTICS,
     DISTURBANCE_TRUTH,
     POSE,
     THRUST_APPLIED,
     THRUST_COMMAND,
     TWIST,
 )
-from dp_hil.scenario.scenario import period_ns
-from dp_plant.plant import PlantConfig, initial_state, plant_step
+from dp_plant.params import PLANT, PlantSettings, period_ns
+from dp_plant.plant import PlantConfig, PlantState, initial_state, plant_step
 
 # Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
 STATS_WINDOW = 10_000
-# Nodes whose `connected` diagnostics the plant waits for before it starts the loop.
-CONTROL_SIDE = ("observer", "controller", "allocator")
 
 
 class PlantNode(DpNode[PlantSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", PLANT, **kwargs)
+        self._cfg: PlantConfig = self.settings.config
+        self._state: PlantState = initial_state(self._cfg, self.settings.eta0, self.settings.nu0)
+        self._reset_run()
+        self.create_timer(0.1, self._supervise, clock=self.steady)
+
+    def _reset_run(self) -> None:
         s = self.settings
         self._period_ns = period_ns(s.rate_hz)
         self._dt = self._period_ns * 1e-9
         self._last_k = round(s.duration_s * s.rate_hz) if s.duration_s > 0 else None
         self._lockstep = s.mode == "lockstep"
-        self._state = initial_state(s.eta0, s.nu0)
-        self._cfg: PlantConfig = s.config
+        self._cfg = s.config
+        self._state = initial_state(self._cfg, s.eta0, s.nu0)
         self._k = 0
         self._epoch_ns = 0
         self._started = False
         self._finished = False
+        self._stopping = False  # realtime deactivation: the tick in progress applies zero
         self._command: np.ndarray | None = None  # command for the current stamp, if arrived
         self._held = np.zeros(len(self._cfg.thrusters))
         self._published_at: dict[int, float] = {}  # k -> monotonic time sample k went out
         self._missed_steps: list[int] = []
-        self._schedule_start = 0.0  # realtime: monotonic time of tick 0
+        self._schedule_start = 0.0  # realtime: monotonic time of the first tick of a stretch
+        self._schedule_k0 = 0
         # timing figures over the last STATS_WINDOW samples (bounded: cheap in long runs)
         self._tick_late_ms: deque[float] = deque(maxlen=STATS_WINDOW)
         self._latencies_ms: deque[float] = deque(maxlen=STATS_WINDOW)
@@ -84,61 +92,56 @@ class PlantNode(DpNode[PlantSettings]):
         self._timeouts = 0
         self._timeout_reported_k = -1
         self._saturated_steps = 0
+        self._safe_steps = 0
+        self._tick_timer: Timer | None = None
+        self._clock_pub: Publisher | None = None
 
-        # readers each output needs before the loop may start: the controller takes the pose,
-        # observer and controller the twist, the observer the applied thrust.
-        self._pose_pub = self.chain_publisher(PoseStamped, POSE, readers=1)
-        self._twist_pub = self.chain_publisher(TwistStamped, TWIST, readers=2)
-        self._applied_pub = self.chain_publisher(WrenchStamped, THRUST_APPLIED, readers=1)
-        self._truth_pub = self.chain_publisher(WrenchStamped, DISTURBANCE_TRUTH, readers=0)
-        self._clock_pub = (
-            self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS) if self._lockstep else None
-        )
-        self.chain_subscription(JointState, THRUST_COMMAND, self._on_command)
+    # --- lifecycle ---------------------------------------------------------------------
+    def configure(self) -> None:
+        self._reset_run()
+        self._pose_pub = self.publisher(POSE)
+        self._twist_pub = self.publisher(TWIST)
+        self._applied_pub = self.publisher(THRUST_APPLIED)
+        self._truth_pub = self.publisher(DISTURBANCE_TRUTH)
+        if self._lockstep:
+            self._clock_pub = self.publisher(CLOCK)
+        self.subscription(THRUST_COMMAND, self._on_command)
         self.expect_input(THRUST_COMMAND)
-        self._peers: dict[str, bool] = dict.fromkeys(CONTROL_SIDE, False)
-        self._ready = False
-        self.create_subscription(
-            DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS
-        )
-        self.create_service(Trigger, "~/start", self._on_start)
-        self.create_timer(0.1, self._supervise, clock=self.steady)
-        self._tick_timer = None
 
-    # --- start -------------------------------------------------------------------------
-    def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        waiting = self.waiting_for()
-        if self._started:
-            response.success, response.message = False, "already started"
-        elif waiting:
-            response.success, response.message = False, "not ready: " + "; ".join(waiting)
-        else:
+    def activate(self) -> None:
+        if self._finished:
+            return
+        if not self._started:
             self._start()
-            response.success, response.message = True, f"started in {self.settings.mode} mode"
-        return response
+        else:
+            self.log.info(f"resuming at step {self._k}")
+            if self._command is not None:
+                self._apply_command()
 
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            peer = status.name.removeprefix("dp_hil/")
-            if peer in self._peers and status.hardware_id == self.get_namespace():
-                values = {kv.key: kv.value for kv in status.values}
-                self._peers[peer] = values.get("connected") == "True"
+    def deactivate(self) -> None:
+        self._command = None
+        if self._finished or not self._started:
+            return
+        if self._tick_timer is not None and not self._lockstep:
+            self._stopping = True  # the tick of this period applies zero thrust, then pauses
+        else:
+            self._safe_step()
 
-    def waiting_for(self) -> list[str]:
-        """What keeps the loop from starting: unmatched endpoints, unconnected peers."""
-        return self.unmatched() + [f"{p} not connected" for p, ok in self._peers.items() if not ok]
+    def cleanup(self) -> None:
+        self._cancel_ticks()
+        self._reset_run()
 
+    # --- the loop ----------------------------------------------------------------------
     def _start(self) -> None:
         self._started = True
         # Lockstep time starts at 0 (it is /clock); realtime stamps are wall time.
         self._epoch_ns = 0 if self._lockstep else time.time_ns()
-        self.get_logger().info(
+        self.log.info(
             f"starting: {self.settings.mode}, {self.settings.rate_hz:g} Hz, "
             f"{'until stopped' if self._last_k is None else f'{self._last_k} steps'}"
         )
         self._publish_sample()
 
-    # --- the loop ----------------------------------------------------------------------
     def _stamp(self, k: int) -> int:
         return self._epoch_ns + k * self._period_ns
 
@@ -160,7 +163,7 @@ class PlantNode(DpNode[PlantSettings]):
             u = thrust_from_joint_state(msg, self._cfg.thruster_names)
         except ValueError as exc:
             self._bad_commands += 1
-            self.get_logger().warning(f"ignored thrust command: {exc}")
+            self.log.warning(f"ignored thrust command: {exc}")
             return
         stamp = stamp_ns(msg)
         k = (stamp - self._epoch_ns) // self._period_ns
@@ -169,14 +172,21 @@ class PlantNode(DpNode[PlantSettings]):
                 self._late_commands += 1
                 self._record_latency(k)
             return  # lockstep: a duplicate or stale sample from transient-local history
-        if self._command is not None:
+        if self._command is not None or self._stopping:
             return
         self._record_latency(k)
         self._command = u
+        if self.active:
+            self._apply_command()
+        # inactive: kept for the sample in progress, applied once the plant is activated
+
+    def _apply_command(self) -> None:
+        assert self._command is not None
         if self._lockstep:
-            self._advance(u)
+            self._advance(self._command)
         elif self._tick_timer is None:
             self._schedule_start = time.monotonic()
+            self._schedule_k0 = self._k
             self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
 
     def _record_latency(self, k: int) -> None:
@@ -190,8 +200,11 @@ class PlantNode(DpNode[PlantSettings]):
     def _tick(self) -> None:
         if self._finished:
             return
-        # the tick that ends sample k is due at start + (k + 1) dt
-        due = self._schedule_start + self._k * self._dt
+        if self._stopping:
+            self._safe_step()
+            return
+        # the tick that ends sample k is due at start + (k - k0 + 1) dt
+        due = self._schedule_start + (self._k - self._schedule_k0) * self._dt
         self._tick_late_ms.append((time.monotonic() - due - self._dt) * 1e3)
         if self._command is None:
             self._deadline_misses += 1
@@ -201,6 +214,20 @@ class PlantNode(DpNode[PlantSettings]):
         else:
             u = self._command
         self._advance(u)
+
+    def _safe_step(self) -> None:
+        """The period in progress with zero thrust, then pause (deactivated)."""
+        self._cancel_ticks()
+        self._stopping = False
+        self._safe_steps += 1
+        self._advance(np.zeros(len(self._cfg.thrusters)))
+        self.log.info(f"safe state: zero thrust applied over step {self._k - 1}")
+
+    def _cancel_ticks(self) -> None:
+        if self._tick_timer is not None:
+            self._tick_timer.cancel()
+            self.destroy_timer(self._tick_timer)
+            self._tick_timer = None
 
     def _advance(self, u: np.ndarray) -> None:
         """Integrate [t_k, t_k+1] with u, publish what was applied, then sample k+1."""
@@ -216,19 +243,15 @@ class PlantNode(DpNode[PlantSettings]):
         self._publish_sample()
         if self._last_k is not None and self._k >= self._last_k:
             self._finished = True
-            if self._tick_timer is not None:
-                self._tick_timer.cancel()
-            self.get_logger().info(f"finished: {self._k} steps, {self._summary()}")
+            self._cancel_ticks()
+            self.log.info(f"finished: {self._k} steps, {self._summary()}")
 
     def _supervise(self) -> None:
-        """Autostart once connected; report a lockstep command that does not come."""
-        if not self._started:
-            ready = not self.waiting_for()
-            if ready and self.settings.autostart:
-                self._start()
-            elif ready != self._ready:
-                self.publish_diagnostics()  # tell the launcher at once
-            self._ready = ready
+        """Deactivate once finished; report a lockstep command that does not come."""
+        if self._finished and self.active:
+            self.trigger_deactivate()  # type: ignore[no-untyped-call]
+            return
+        if not self._started or not self.active:
             return
         waited = time.monotonic() - self._published_at.get(self._k, time.monotonic())
         if (
@@ -240,7 +263,7 @@ class PlantNode(DpNode[PlantSettings]):
         ):
             self._timeouts += 1
             self._timeout_reported_k = self._k
-            self.get_logger().error(
+            self.log.error(
                 f"lockstep: no {THRUST_COMMAND} for stamp k={self._k} "
                 f"(t={self._k * self._dt:.3f} s) after {waited:.1f} s; still waiting. "
                 "Is the control side (observer, controller, allocator) running?"
@@ -279,14 +302,12 @@ class PlantNode(DpNode[PlantSettings]):
             "mode": self.settings.mode,
             "step": self._k,
             "sim_time_s": f"{self._k * self._dt:.3f}",
-            "started": self._started,
-            "ready": not self.waiting_for(),
-            "finished": self._finished,
             "deadline_misses": self._deadline_misses,
             "late_commands": self._late_commands,
             "bad_commands": self._bad_commands,
             "lockstep_timeouts": self._timeouts,
             "saturated_steps": self._saturated_steps,
+            "safe_state_steps": self._safe_steps,
             "samples": self._latency_count,
         }
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
@@ -294,13 +315,14 @@ class PlantNode(DpNode[PlantSettings]):
             return ERROR, f"lockstep: waiting for command k={self._k}", values
         if self._deadline_misses or self._late_commands:
             return WARN, f"{self._deadline_misses} deadline misses", values
-        if not self._started:
-            waiting = self.waiting_for()
-            return OK, "waiting for " + "; ".join(waiting) if waiting else "ready", values
-        return OK, "finished" if self._finished else "running", values
+        if self._finished:
+            return OK, "finished", values
+        if self._started and not self.active:
+            return OK, "inactive: thrusters at zero", values
+        return OK, "running" if self.active else "waiting for activation", values
 
-    def on_shutdown(self) -> None:
-        self.get_logger().info(f"stopping at step {self._k}: {self._summary()}")
+    def finish(self) -> None:
+        self.log.info(f"stopping at step {self._k}: {self._summary()}")
 
 
 def main(args: Sequence[str] | None = None) -> None:

@@ -2,25 +2,27 @@
 
 Starts the same four node executables as `dp-hil run`, with the same parameter file the
 launcher would write for the paper scenario (config/dp_hil.params.yaml, made by
-`dp-hil params config/scenarios/paper.yaml`). The plant autostarts once every node reports
-its endpoints matched. For another scenario: `dp-hil params SCENARIO --out my.yaml` and pass
-`params_file:=my.yaml`. `record:=true bag:=DIR` also starts the recorder (rosbag2 MCAP bag).
-(pip/venv users: `dp-hil run` does the same without `launch`.)
+`dp-hil params config/scenarios/paper.yaml`), and `lifecycle_manager`, which brings the managed
+nodes up as the launcher does: configure all, activate the control side, then the plant (each
+activation waits until the node's endpoints are matched). `ros2 lifecycle get/set` work on
+every node. For another scenario: `dp-hil params SCENARIO --out my.yaml` and pass
+`params_file:=my.yaml`. `record:=true bag:=DIR` also starts the recorder (rosbag2 MCAP bag),
+activated before the plant. (pip/venv users: `dp-hil run` does the same without `launch`.)
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
+from launch.launch_description import LaunchDescription
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-
-from launch import LaunchDescription
 
 PACKAGE = "dp_hil"
 EXECUTABLES = ("plant", "observer", "controller", "allocator")
 RECORDER = "recorder"
+MANAGER = "lifecycle_manager"
 PARAMS_FILE = "dp_hil.params.yaml"
 
 
@@ -56,6 +58,20 @@ def generate_launch_description() -> LaunchDescription:
         additional_env=local_dds,
         condition=IfCondition(LaunchConfiguration("record")),
     )
+    record = LaunchConfiguration("record")
+    managers = [
+        Node(
+            package=PACKAGE,
+            executable=MANAGER,
+            name=MANAGER,
+            namespace=namespace,
+            parameters=[{"node_names": [*EXECUTABLES, *extra]}],
+            output="screen",
+            additional_env=local_dds,
+            condition=condition,
+        )
+        for extra, condition in (((), UnlessCondition(record)), ((RECORDER,), IfCondition(record)))
+    ]
     return LaunchDescription(
         [
             DeclareLaunchArgument("namespace", default_value="cs2", description="vessel namespace"),
@@ -66,5 +82,6 @@ def generate_launch_description() -> LaunchDescription:
             DeclareLaunchArgument("bag", default_value="dp_hil_bag", description="bag directory"),
             recorder,
             *nodes,
+            *managers,
         ]
     )

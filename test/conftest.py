@@ -9,6 +9,14 @@ import random
 import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# the launcher's Fast DDS profile (quick discovery of late-starting processes), for the test
+# process's own nodes and every process it starts
+os.environ.setdefault(
+    "FASTRTPS_DEFAULT_PROFILES_FILE",
+    os.path.abspath(
+        os.path.join(os.path.dirname(__file__), "..", "dp_hil", "graph", "fastdds_discovery.xml")
+    ),
+)
 # A distinct domain per run (parallel CI runs and a developer's own graph never cross-talk).
 # Fast DDS's port mapping keeps domains below 233.
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(20, 230)))

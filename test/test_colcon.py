@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dp_hil.graph.launcher import NODE_MODULES, NodeProcess, stop_nodes
+from dp_hil.graph.lifecycle import ManagedGraph
 from dp_hil.ros.conversions import stamp_ns, wrench_msg
 from dp_hil.ros.qos import CHAIN_QOS
 from test.ros_helpers import private_context, spin_until
@@ -99,6 +101,11 @@ def test_installed_executable_starts_and_answers(
             got: list[JointState] = []
             pub = node.create_publisher(WrenchStamped, "control/wrench", CHAIN_QOS)
             node.create_subscription(JointState, "thrust/command", got.append, CHAIN_QOS)
+            # a managed node: configure and activate it as `ros2 lifecycle set` would
+            graph = ManagedGraph(node, ["allocator"], lambda: executor.spin_once(timeout_sec=0.02))
+            graph.wait_for_services(time.monotonic() + 30.0)
+            assert graph.transition("allocator", "configure", time.monotonic() + 10.0)
+            graph.transition_until("allocator", "activate", time.monotonic() + 10.0)
             assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 30.0), proc.tail()
             pub.publish(wrench_msg([1.0, 2.0, 0.3], 99))
             assert spin_until(executor, lambda: len(got) > 0, 10.0), proc.tail()

@@ -11,6 +11,7 @@ from dp_common.vessel import VesselModel
 from dp_control.backstepping import BacksteppingConfig
 from dp_hil.scenario.scenario import scenario_from_dict
 from dp_observer.observer import ObserverConfig
+from dp_plant.environment import ConstantDisturbance
 from dp_plant.plant import PlantConfig
 
 INVALID = [
@@ -49,7 +50,7 @@ INVALID = [
     (lambda: Thruster("x", 0.0, 0.0, "surge", 0.0), "thruster 'x' max_thrust_N must be > 0"),
     (lambda: Thruster("x", math.nan, 0.0, "surge"), "thruster 'x' x must be finite"),
     (lambda: PlantConfig(substeps=0), "substeps must be an integer >= 1, got 0"),
-    (lambda: PlantConfig(d=[1.0, 2.0]), "disturbance d: expected 3 numbers"),
+    (lambda: ConstantDisturbance(d=[1.0, 2.0]), "disturbance.d: expected 3 numbers"),
     (lambda: PlantConfig(thrusters=CS2_THRUSTERS[:1] * 3), "thrusters: names must be unique"),
     (
         lambda: AllocationConfig(method="pseudo"),
@@ -60,12 +61,12 @@ INVALID = [
     (lambda: scenario_from_dict({"obsever": "none"}), "obsever: unknown key"),
     (lambda: scenario_from_dict({"observer": "kalman"}), r"observer must be one of \['nonlinear'"),
     (
-        lambda: scenario_from_dict({"thrusters": [{"name": "a", "x": 0}]}),
+        lambda: scenario_from_dict({"vessel": {"thrusters": [{"name": "a", "x": 0}]}}),
         r"thrusters\[0\]: missing keys",
     ),
     (
         lambda: scenario_from_dict({"allocation": {"thrust_limits_N": [1, 2]}}),
-        "allocation.thrust_limits_N: expected 3 numbers",
+        r"allocator: parameter thrusters.max_thrust_N: thrusters.max_thrust_N: expected 3",
     ),
 ]
 
@@ -77,10 +78,10 @@ def test_invalid_config_is_rejected_with_its_reason(build, match: str) -> None:
 
 
 def test_paper_configuration_is_valid() -> None:
-    scn = scenario_from_dict({})
-    assert scn.observer is not None
-    np.testing.assert_array_equal(np.diag(scn.observer.K0), [5.0, 5.0, 5.0])
-    np.testing.assert_array_equal(np.diag(scn.controller.K2), [7.0, 7.0, 7.0])
+    scn = scenario_from_dict({"duration_s": 40.0})
+    assert scn.observer.config is not None
+    np.testing.assert_array_equal(np.diag(scn.observer.config.K0), [5.0, 5.0, 5.0])
+    np.testing.assert_array_equal(np.diag(scn.controller.config.law.K2), [7.0, 7.0, 7.0])
 
 
 def test_observer_alone_may_use_a_gain_below_the_closed_loop_bound() -> None:

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import State
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dp_hil.graph.launcher import (
-    CONNECTIONS,
     NODE_MODULES,
     RunError,
     ros_environment,
@@ -22,10 +22,11 @@ from dp_hil.graph.launcher import (
     start_node,
     stop_nodes,
 )
-from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
+from dp_hil.graph.lifecycle import ManagedGraph
 from dp_hil.ros.conversions import stamp_ns
 from dp_hil.ros.qos import DIAGNOSTICS_QOS
-from dp_hil.ros.topics import POSE
+from dp_hil.ros.topics import POSE, existing, message_class
+from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
 from dp_hil.sim.closed_loop import simulate
 from test.ros_helpers import private_context, spin_until
@@ -104,10 +105,10 @@ def test_lockstep_graph_reproduces_each_observer_thrust_source(
     # a weak stern thruster (3.2 N where the allocator plans with 4 N): applied, allocated and
     # commanded thrust all differ; without recording, so only the observer reads its source
     data = read_scenario_data(SATURATED)
-    weak = [dict(t) for t in data["thrusters"]]
+    weak = [dict(t) for t in data["vessel"]["thrusters"]]
     weak[1]["max_thrust_N"] = 3.2
     scn = scenario_from_dict(
-        merged(data, {"thrusters": weak, "observer_thrust": source, "duration_s": 3.0})
+        merged(data, {"vessel": {"thrusters": weak}, "observer_thrust": source, "duration_s": 3.0})
     )
     run = run_graph(scn, "lockstep", tmp_path, domain_id, "/src", progress=None, record=False)
     ref = simulate(scn)
@@ -122,12 +123,15 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
     tmp_path: Path, domain_id: int
 ) -> None:
     scn = load_scenario(PAPER).with_timing(rate_hz=50.0, duration_s=1000.0)
+    params = scn.graph_parameters("realtime")
     params_file = tmp_path / "params.yaml"
-    params_file.write_text(
-        params_yaml(params_file_data(scenario_parameters(scn, "realtime", autostart=True), "/rt"))
-    )
+    params_file.write_text(params_yaml(params_file_data(params, "/rt")))
     env = ros_environment(domain_id)
-    procs = [start_node(n, "/rt", params_file, env, tmp_path) for n in NODE_MODULES]
+    # as `ros2 launch` users run it: the four nodes and lifecycle_manager bringing them up
+    procs = [
+        start_node(n, "/rt", params_file, env, tmp_path)
+        for n in (*NODE_MODULES, "lifecycle_manager")
+    ]
     try:
         with private_context(domain_id) as ctx:
             node = Node("graph_probe", namespace="/rt", context=ctx)
@@ -137,7 +141,7 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
             # volatile, like `ros2 topic hz`: no transient-local history burst on matching
             volatile = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
             node.create_subscription(
-                CONNECTIONS[POSE][0],
+                message_class("geometry_msgs/msg/PoseStamped"),
                 POSE,
                 lambda m: arrivals.append((time.monotonic(), stamp_ns(m))),
                 volatile,
@@ -153,15 +157,16 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
             def topics() -> dict[str, list[str]]:
                 return dict(node.get_topic_names_and_types())
 
+            # every topic of the table this graph has, but the operator's setpoint
             expected = {
-                f"/rt/{t}": msg.__module__.split(".")[0] + "/msg/" + msg.__name__
-                for t, (msg, _, _) in CONNECTIONS.items()
-                if t != "setpoint"
+                t.name if t.name.startswith("/") else f"/rt/{t.name}": t.type
+                for t in existing(params)
+                if t.publisher != "operator"
             }
             assert spin_until(executor, lambda: expected.keys() <= topics().keys(), 30.0), topics()
             for topic, type_name in expected.items():
                 assert topics()[topic] == [type_name]
-            assert spin_until(executor, lambda: len(arrivals) > 150, 30.0)
+            assert spin_until(executor, lambda: len(arrivals) > 105, 30.0)
             window = np.array(arrivals[-100:], dtype=float)
             rate = (len(window) - 1) / (window[-1, 0] - window[0, 0])
             assert rate == pytest.approx(50.0, rel=0.1)
@@ -172,7 +177,7 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
             node.destroy_node()
     finally:
         codes = stop_nodes(procs)
-    assert codes == dict.fromkeys(NODE_MODULES, 0)
+    assert codes == dict.fromkeys((*NODE_MODULES, "lifecycle_manager"), 0)
     assert all(_gone(p.popen.pid) for p in procs)
 
 
@@ -193,3 +198,96 @@ def test_a_node_that_dies_is_reported_and_the_others_are_stopped(
     assert "K1 violates the closed-loop condition" in str(err.value)
     logs = {p.stem: p.read_text() for p in (tmp_path / "logs").glob("*.log")}
     assert set(logs) == {*NODE_MODULES, "recorder"}
+
+
+def test_lockstep_graph_reproduces_a_true_vessel_that_differs_from_the_model(
+    tmp_path: Path, domain_id: int
+) -> None:
+    scn = load_scenario(PAPER.with_name("cs2_full_model.yaml")).with_timing(duration_s=3.0)
+    assert scn.plant.config.model.M[1, 2] != scn.controller.config.law.model.M[1, 2]
+    run = run_graph(scn, "lockstep", tmp_path, domain_id, "/full", progress=None, record=False)
+    ref = simulate(scn)
+    for name in ("eta", "nu", "d_hat", "tau_cmd", "u_cmd", "tau_applied"):
+        np.testing.assert_allclose(
+            getattr(run.trajectory, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name
+        )
+
+
+def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_graph_is_refused(
+    tmp_path: Path, domain_id: int
+) -> None:
+    rate = 20.0
+    period = 1.0 / rate
+    scn = load_scenario(PAPER).with_timing(rate_hz=rate, duration_s=1000.0)
+    params_file = tmp_path / "params.yaml"
+    params_file.write_text(params_yaml(params_file_data(scn.graph_parameters("realtime"), "/lc")))
+    env = ros_environment(domain_id)
+    procs = [start_node(n, "/lc", params_file, env, tmp_path) for n in NODE_MODULES]
+    try:
+        with private_context(domain_id) as ctx:
+            node = Node("lifecycle_probe", namespace="/lc", context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            applied: list[tuple[float, np.ndarray]] = []
+            node.create_subscription(
+                message_class("geometry_msgs/msg/WrenchStamped"),
+                "thrust/applied",
+                lambda m: applied.append(
+                    (time.monotonic(), np.array([m.wrench.force.x, m.wrench.force.y]))
+                ),
+                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+            )
+            graph = ManagedGraph(node, list(NODE_MODULES), lambda: executor.spin_once(0.01))
+
+            def states() -> dict[str, int]:
+                return {n: graph.state(n, time.monotonic() + 10.0) for n in NODE_MODULES}
+
+            graph.wait_for_services(time.monotonic() + 30.0)
+            assert set(states().values()) == {State.PRIMARY_STATE_UNCONFIGURED}
+            graph.configure_all(time.monotonic() + 10.0)
+            assert set(states().values()) == {State.PRIMARY_STATE_INACTIVE}
+            graph.activate_all(time.monotonic() + 30.0)
+            assert set(states().values()) == {State.PRIMARY_STATE_ACTIVE}
+            assert spin_until(executor, lambda: len(applied) >= 10, 30.0)
+            assert np.abs(applied[-1][1]).max() > 1.0  # the paper's transient: tens of N
+
+            # deactivate the plant: the period in progress is completed with zero thrust
+            before = len(applied)
+            asked = time.monotonic()
+            assert graph.transition("plant", "deactivate", asked + 10.0)
+            assert spin_until(executor, lambda: len(applied) > before, 5.0)
+            first_after = next(a for a in applied[before:] if a[0] >= asked)
+            np.testing.assert_array_equal(first_after[1], [0.0, 0.0])
+            assert first_after[0] - asked <= period + 0.02, first_after[0] - asked
+            assert states()["plant"] == State.PRIMARY_STATE_INACTIVE
+            paused = len(applied)
+            spin_until(executor, lambda: False, 3 * period)
+            assert len(applied) == paused  # inactive: no stepping
+            # reactivate: the loop resumes with the control side's commands
+            graph.transition_until("plant", "activate", time.monotonic() + 10.0)
+            assert spin_until(executor, lambda: len(applied) >= paused + 5, 10.0)
+            assert np.abs(applied[-1][1]).max() > 0.0
+
+            # a second graph on the same domain and namespace is refused, this one runs on
+            with pytest.raises(RunError, match="another dp_hil graph is running in namespace /lc"):
+                run_graph(
+                    scn.with_timing(duration_s=1.0),
+                    "lockstep",
+                    tmp_path / "second",
+                    domain_id,
+                    "/lc",
+                    progress=None,
+                )
+            count = len(applied)
+            assert spin_until(executor, lambda: len(applied) >= count + 5, 10.0)
+            assert states()["plant"] == State.PRIMARY_STATE_ACTIVE
+
+            for name in ("plant", "allocator", "controller", "observer"):
+                assert graph.transition(name, "deactivate", time.monotonic() + 10.0)
+                assert graph.transition(name, "cleanup", time.monotonic() + 10.0)
+            assert set(states().values()) == {State.PRIMARY_STATE_UNCONFIGURED}
+            executor.shutdown()
+            node.destroy_node()
+    finally:
+        codes = stop_nodes(procs)
+    assert codes == dict.fromkeys(NODE_MODULES, 0)

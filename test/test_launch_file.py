@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from dp_hil.graph.launcher import NODE_MODULES, RECORDER_MODULE
+from dp_hil.graph.launcher import MODULES, NODE_MODULES, RECORDER_MODULE
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = ROOT / "launch" / "dp_hil.launch.py"
@@ -35,6 +35,7 @@ def test_launch_file_starts_the_launchers_executables_with_the_shipped_params() 
     for exe, module in NODE_MODULES.items():
         assert scripts[exe] == module, exe  # ros2 run dp_hil <exe> runs what dp-hil run runs
     assert scripts[str(consts["RECORDER"])] == RECORDER_MODULE
+    assert scripts[str(consts["MANAGER"])] == MODULES["lifecycle_manager"]
     assert (ROOT / "config" / str(consts["PARAMS_FILE"])).is_file()
     # setup.py installs config/*.yaml and launch/*.launch.py into share/dp_hil
     assert (
@@ -52,4 +53,4 @@ def test_launch_description_builds_on_a_native_install() -> None:  # pragma: no 
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     description = module.generate_launch_description()
-    assert len(description.entities) == 4 + 1 + len(NODE_MODULES)
+    assert len(description.entities) == 4 + 1 + len(NODE_MODULES) + 2  # 2: managers

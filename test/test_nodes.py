@@ -9,14 +9,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 
 from dp_allocation.allocation import AllocationConfig, allocate
 from dp_allocation.allocator_node import AllocatorNode
@@ -32,9 +31,10 @@ from dp_hil.ros.conversions import (
     twist_msg,
     wrench_msg,
 )
-from dp_hil.ros.qos import CHAIN_QOS, DIAGNOSTICS_QOS
+from dp_hil.ros.qos import CHAIN_QOS
 from dp_observer import observer
 from dp_observer.observer_node import ObserverNode
+from dp_plant.environment import ConstantDisturbance
 from dp_plant.plant import PlantConfig, initial_state, plant_step
 from dp_plant.plant_node import PlantNode
 from test.ros_helpers import private_context, spin_until
@@ -70,6 +70,14 @@ class Probe:
 
 def _params(**values: Any) -> list[Parameter]:
     return [Parameter(name.replace("__", "."), value=v) for name, v in values.items()]
+
+
+def _bring_up(executor: SingleThreadedExecutor, node: Any) -> None:
+    """configure, then activate once the node's endpoints are matched (as a manager does)."""
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert node.lifecycle_state() == "inactive"
+    assert spin_until(executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
+    assert node.lifecycle_state() == "active"
 
 
 def test_invalid_gain_at_start_raises_naming_the_parameter(ros) -> None:
@@ -142,6 +150,7 @@ def test_controller_computes_eq_15_for_inputs_matched_by_stamp(ros) -> None:
         probe.pub(WrenchStamped, "disturbance/estimate"),
     )
     out = probe.listen(WrenchStamped, "control/wrench")
+    _bring_up(executor, node)
     probe.wait_matched(executor, pose, twist, dhat)
     eta, nu, d_hat = [5.0, 5.0, 0.17], [0.1, 0.0, 0.01], [0.9, 1.1, 0.1]
     # out of order, and an unmatched pose of another stamp in between
@@ -166,6 +175,7 @@ def test_observer_estimates_each_twist_once_its_predecessors_thrust_is_known(ros
         probe.pub(WrenchStamped, "thrust/applied"),
     )
     out = probe.listen(WrenchStamped, "disturbance/estimate")
+    _bring_up(executor, node)
     probe.wait_matched(executor, twist, applied)
     period = 10_000_000
     nu0, nu1, tau0 = [0.1, 0.0, 0.0], [0.12, 0.01, 0.0], [3.0, 1.0, 0.2]
@@ -197,6 +207,7 @@ def test_allocator_publishes_named_thruster_forces_with_the_same_stamp(ros) -> N
     wrench = probe.pub(WrenchStamped, "control/wrench")
     out = probe.listen(JointState, "thrust/command")
     sent = probe.listen(WrenchStamped, "thrust/allocated")
+    _bring_up(executor, node)
     probe.wait_matched(executor, wrench)
     wrench.publish(wrench_msg([20.0, -3.0, 1.0], 7))
     assert spin_until(executor, lambda: len(out) >= 1 and len(sent) >= 1)
@@ -216,43 +227,24 @@ def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -
         context=ctx,
         namespace="/t_plant",
         parameter_overrides=_params(
-            mode="lockstep", autostart=False, initial__eta=eta0, disturbance__d=[1.0, 1.0, 0.1]
+            mode="lockstep", initial__eta=eta0, disturbance__d=[1.0, 1.0, 0.1]
         ),
     )
     executor.add_node(node)
+    assert node.lifecycle_state() == "unconfigured"
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    # no control side yet: activation is refused, naming what is unmatched
+    assert node.trigger_activate() == TransitionCallbackReturn.FAILURE
+    assert node.lifecycle_state() == "inactive"
+    assert "state/twist (readers) 0/2" in "; ".join(node.unmatched())
     probe = Probe(ctx, executor, "/t_plant")
     poses = probe.listen(PoseStamped, "state/pose")
     twists = probe.listen(TwistStamped, "state/twist")
     probe.listen(TwistStamped, "state/twist")  # the twist has two readers: observer, controller
     applied = probe.listen(WrenchStamped, "thrust/applied")
     command = probe.pub(JointState, "thrust/command")
-    start = probe.node.create_client(Trigger, "plant/start")
-    assert start.wait_for_service(timeout_sec=10.0)
-    probe.wait_matched(executor, command)
-
-    def call_start() -> Any:
-        future = start.call_async(Trigger.Request())
-        assert spin_until(executor, future.done)
-        return future.result()
-
-    # the control side has not reported its endpoints matched: the plant refuses to start
-    refused = call_start()
-    assert not refused.success and "observer not connected" in refused.message
-    diag = probe.node.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-    peers = DiagnosticArray(
-        status=[
-            DiagnosticStatus(
-                name=f"dp_hil/{peer}",
-                hardware_id="/t_plant",
-                values=[KeyValue(key="connected", value="True")],
-            )
-            for peer in ("observer", "controller", "allocator")
-        ]
-    )
-    assert spin_until(executor, lambda: diag.publish(peers) or not node.waiting_for())
-    future = start.call_async(Trigger.Request())
-    assert spin_until(executor, lambda: future.done() and len(poses) >= 1)
-    assert future.result().success
+    assert spin_until(executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
+    assert spin_until(executor, lambda: len(poses) >= 1)
     assert stamp_ns(poses[0]) == 0
     np.testing.assert_allclose(eta_from_pose(poses[0]), eta0, atol=1e-15)
     # a command for another stamp does not advance the plant
@@ -264,7 +256,11 @@ def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -
     command.publish(joint_state_msg(names, u, 0))
     assert spin_until(executor, lambda: len(poses) >= 2 and len(applied) >= 1)
     expected = plant_step(
-        PlantConfig(d=np.array([1.0, 1.0, 0.1])), initial_state(eta0), u, 0.0, 0.01
+        PlantConfig(environment=ConstantDisturbance(np.array([1.0, 1.0, 0.1]))),
+        initial_state(PlantConfig(), eta0),
+        u,
+        0.0,
+        0.01,
     )
     assert stamp_ns(poses[1]) == 10_000_000 and stamp_ns(applied[0]) == 0
     np.testing.assert_allclose(nu_from_twist(twists[1]), expected.state.nu, atol=1e-15)

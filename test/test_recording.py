@@ -26,9 +26,10 @@ from dp_hil.analysis.report import analyze_bag
 from dp_hil.analysis.runs import load_run, reestimate
 from dp_hil.bag.bagfile import BagWriter, read_bag, repair, type_hash
 from dp_hil.graph.launcher import RunResult, expected_counts, ros_environment, run_graph, start_node
-from dp_hil.node_params import params_file_data, params_yaml
+from dp_hil.graph.lifecycle import ManagedGraph
 from dp_hil.ros.conversions import stamp_ns, wrench_msg
 from dp_hil.ros.qos import CHAIN_QOS
+from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import load_scenario
 from test.ros_helpers import private_context, spin_until
 
@@ -50,7 +51,8 @@ def test_bag_round_trip_gives_the_live_counts_and_metrics(recorded: RunResult) -
     run = load_run(recorded.out_dir / "bag")
     assert run.complete and run.namespace == "/rec" and run.mode == "lockstep"
     steps = len(recorded.trajectory.t) - 1
-    for topic, count in expected_counts(steps).items():
+    params = load_scenario(PAPER).graph_parameters("lockstep")
+    for topic, count in expected_counts(steps, params).items():
         assert run.counts[f"/rec/{topic}"] == count == recorded.counts[topic], topic
     assert run.counts["/clock"] == steps + 1  # one /clock per sample published by the plant
     assert run.metrics() == {k: v for k, v in recorded.metrics.items() if k != "graph"}
@@ -150,6 +152,10 @@ def test_killed_recorder_leaves_a_readable_bag_that_repair_completes(
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)
             pub = node.create_publisher(WrenchStamped, "thrust/applied", CHAIN_QOS)
+            # configure opens the bag and records what it discovers (a lifecycle client call)
+            graph = ManagedGraph(node, ["recorder"], lambda: executor.spin_once(timeout_sec=0.02))
+            graph.wait_for_services(time.monotonic() + 30.0)
+            assert graph.transition("recorder", "configure", time.monotonic() + 10.0)
             assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 30.0), proc.tail()
             for k in range(300):  # 3 s at 100 Hz
                 pub.publish(wrench_msg([float(k), 0.0, 0.0], k))

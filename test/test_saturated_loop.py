@@ -25,7 +25,7 @@ def _variant(**overrides):
 
 
 def _k0(scn) -> np.ndarray:
-    k0 = scn.observer.K0
+    k0 = scn.observer.config.K0
     assert np.count_nonzero(k0 - np.diag(np.diag(k0))) == 0  # the closed forms below: diagonal
     return np.diag(k0)
 
@@ -82,9 +82,11 @@ def test_eq_8_filters_disturbance_plus_saturation_deficit(method: str) -> None:
 
 def _weak_stern(source: str):
     data = read_scenario_data(SATURATED)
-    thrusters = [dict(t) for t in data["thrusters"]]
+    thrusters = [dict(t) for t in data["vessel"]["thrusters"]]
     thrusters[1]["max_thrust_N"] = 3.2  # the allocator still plans with 4 N; holding d needs 2.93
-    return scenario_from_dict(merged(data, {"thrusters": thrusters, "observer_thrust": source}))
+    return scenario_from_dict(
+        merged(data, {"vessel": {"thrusters": thrusters}, "observer_thrust": source})
+    )
 
 
 def test_allocated_thrust_is_the_applied_thrust_when_the_limits_agree() -> None:
@@ -99,7 +101,7 @@ def test_allocated_thrust_with_a_weak_thruster_errs_by_the_bounded_deficit() -> 
     # bounded by the gap between the two limits, so nothing winds up (unlike eq 8)
     scn = _weak_stern("allocated")
     traj = simulate(scn)
-    deficit = traj.tau_applied - traj.u_cmd @ scn.allocation.B.T  # B (tau_p - u)
+    deficit = traj.tau_applied - traj.u_cmd @ scn.allocator.config.B.T  # B (tau_p - u)
     assert np.abs(deficit).max() > 0.1
     # a first-order filter of d + deficit: |d_hat - d| <= decayed initial error + max |deficit|
     decay = np.exp(-np.outer(traj.t, _k0(scn)))
@@ -147,7 +149,10 @@ def test_adaptive_states_stay_bounded_in_a_long_persistently_saturated_run() -> 
         + 2.0 * np.linalg.norm(traj.eta[:, :2] - scn.eta_d[:2], axis=1).max()
         + 2.0 * np.pi
     )
-    assert scn.fuzzy is not None and omega_peak <= z2_bound / scn.fuzzy.K3
+    assert (
+        scn.controller.config.fuzzy is not None
+        and omega_peak <= z2_bound / scn.controller.config.fuzzy.K3
+    )
 
 
 def test_small_thrusters_hold_the_small_disturbance() -> None:
@@ -164,4 +169,4 @@ def test_thrust_never_exceeds_the_physical_limits(method: str) -> None:
         duration_s=10.0
     )
     traj = simulate(scn)
-    assert np.all(np.abs(traj.u_applied) <= scn.plant.limits + 1e-12)
+    assert np.all(np.abs(traj.u_applied) <= scn.plant.config.limits + 1e-12)

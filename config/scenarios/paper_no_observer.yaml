@@ -5,15 +5,16 @@ name: paper_no_observer
 description: "Paper case without the disturbance observer (d_hat = 0): shows the steady offset"
 rate_hz: 100.0
 duration_s: 40.0
-vessel:                       # nominal model used by observer and controller, eq (5)-(6)
+vessel:                       # the true vessel the plant integrates, eq (5)-(6)
   M: [25.8, 33.8, 2.76]       # m11, m22, m33 [kg, kg, kg m^2]
   D: [2.0, 7.0, 0.5]          # d11, d22, d33
-plant:                        # the true vessel (defaults to the nominal model)
+  thrusters:                  # MSS initCS2.m, relative to the CG, body FRD (y starboard)
+    - {name: stern_port,      x: -0.54, y: -0.075, axis: surge}
+    - {name: stern_starboard, x: -0.54, y: 0.075,  axis: surge}
+    - {name: bow,             x: 0.465, y: 0.0,    axis: sway}
+# model: what observer, controller and allocator believe (M, D, thrusters); defaults to vessel
+plant:
   substeps: 4                 # RK4 sub-steps per sample
-thrusters:                    # MSS initCS2.m, relative to the CG, body FRD (y starboard)
-  - {name: stern_port,      x: -0.54, y: -0.075, axis: surge}
-  - {name: stern_starboard, x: -0.54, y: 0.075,  axis: surge}
-  - {name: bow,             x: 0.465, y: 0.0,    axis: sway}
 allocation:
   method: clip                # eq (22); irrelevant here: no limits
 initial: {x: 5.0, y: 5.0, psi_deg: 10.0, nu: [0.0, 0.0, 0.0]}

@@ -6,15 +6,16 @@ name: paper_saturated
 description: "Paper case with CS2-sized thrusters: |T1|, |T2| <= 4 N (main propellers at ~2000 rpm), |T3| <= 2 N"
 rate_hz: 100.0
 duration_s: 60.0
-vessel:                       # nominal model used by observer and controller, eq (5)-(6)
+vessel:                       # the true vessel the plant integrates, eq (5)-(6)
   M: [25.8, 33.8, 2.76]       # m11, m22, m33 [kg, kg, kg m^2]
   D: [2.0, 7.0, 0.5]          # d11, d22, d33
-plant:                        # the true vessel (defaults to the nominal model)
+  thrusters:                  # MSS initCS2.m, relative to the CG, body FRD (y starboard)
+    - {name: stern_port,      x: -0.54, y: -0.075, axis: surge, max_thrust_N: 4.0}
+    - {name: stern_starboard, x: -0.54, y: 0.075,  axis: surge, max_thrust_N: 4.0}
+    - {name: bow,             x: 0.465, y: 0.0,    axis: sway,  max_thrust_N: 2.0}
+# model: what observer, controller and allocator believe (M, D, thrusters); defaults to vessel
+plant:
   substeps: 4                 # RK4 sub-steps per sample
-thrusters:                    # MSS initCS2.m, relative to the CG, body FRD (y starboard)
-  - {name: stern_port,      x: -0.54, y: -0.075, axis: surge, max_thrust_N: 4.0}
-  - {name: stern_starboard, x: -0.54, y: 0.075,  axis: surge, max_thrust_N: 4.0}
-  - {name: bow,             x: 0.465, y: 0.0,    axis: sway,  max_thrust_N: 2.0}
 allocation:
   method: scale               # clip (eq 22) | scale (keep direction) | qp (box least squares)
   thrust_limits_N: [4.0, 4.0, 2.0]   # what the allocator plans with (= the physical limits)

@@ -11,6 +11,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from dp_common.arrays import FloatArray
 from dp_hil.sim.trajectory import Trajectory
@@ -26,7 +28,7 @@ FIGURES = {
 }
 
 
-def _three(title: str, ylabels: Sequence[str]) -> tuple[plt.Figure, Sequence[plt.Axes]]:
+def _three(title: str, ylabels: Sequence[str]) -> tuple[Figure, Sequence[Axes]]:
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     fig.suptitle(title)
     for ax, label in zip(axes, ylabels, strict=True):
@@ -36,7 +38,7 @@ def _three(title: str, ylabels: Sequence[str]) -> tuple[plt.Figure, Sequence[plt
     return fig, axes
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -19,14 +19,17 @@ from rclpy.serialization import deserialize_message
 
 from dp_common.arrays import FloatArray
 from dp_common.vessel import VesselModel
+from dp_control.params import CONTROLLER
 from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import BagContents, read_bag
-from dp_hil.node_params import CONTROLLER, OBSERVER, PLANT
 from dp_hil.ros.conversions import eta_from_pose
-from dp_hil.ros.topics import POSE, SETPOINT
+from dp_hil.ros.topics import CHAIN_TOPICS, POSE, SETPOINT
 from dp_hil.sim.trajectory import Trajectory
-from dp_observer import observer
+from dp_observer.driver import track
+from dp_observer.observer import ObserverConfig
+from dp_observer.params import OBSERVER
+from dp_plant.params import PLANT
 
 
 @dataclass
@@ -71,14 +74,7 @@ def load_run(bag: Path) -> RecordedRun:
     for m in contents.messages:
         if m.topic.startswith(ns + "/"):
             raw.setdefault(m.topic[len(ns) + 1 :], []).append(m.data)
-    for topic in (
-        "state/twist",
-        "disturbance/estimate",
-        "control/wrench",
-        "thrust/command",
-        "thrust/applied",
-        "disturbance/truth",
-    ):
+    for topic in CHAIN_TOPICS:
         raw.setdefault(topic, [])
     if not raw.get(POSE):
         raise ValueError(f"{bag}: no {ns}/{POSE} messages: nothing to analyse")
@@ -108,15 +104,13 @@ def reestimate(run: RecordedRun, K0: FloatArray) -> FloatArray:
 
     Uses the recorded state/twist and thrust/applied (eq 24), exactly as the node does.
     """
-    cfg = observer.ObserverConfig(np.asarray(K0, float), run.model, closed_loop_bound=False)
+    cfg = ObserverConfig(np.asarray(K0, float), run.model, closed_loop_bound=False)
     traj = run.trajectory
-    q = observer.initial_state(cfg, traj.nu[0])
     out = np.zeros_like(traj.nu)
-    out[0] = observer.estimate(cfg, q, traj.nu[0])
+    out[0], obs = track(cfg, None, traj.nu[0])
     for k in range(len(traj.tau_applied)):
         dt = float(traj.t[k + 1] - traj.t[k])
-        q = observer.propagate(cfg, q, traj.nu[k], traj.nu[k + 1], traj.tau_applied[k], dt)
-        out[k + 1] = observer.estimate(cfg, q, traj.nu[k + 1])
+        out[k + 1], obs = track(cfg, obs, traj.nu[k + 1], traj.tau_applied[k], dt)
     return out
 
 

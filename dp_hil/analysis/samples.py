@@ -31,7 +31,7 @@ from dp_hil.sim.trajectory import Trajectory
 
 
 def _by_stamp(
-    samples: list[bytes], msg_type: type, convert: Callable[[Any], np.ndarray]
+    samples: Sequence[bytes], msg_type: type, convert: Callable[[Any], np.ndarray]
 ) -> dict[int, np.ndarray]:
     out = {}
     for raw in samples:

@@ -152,9 +152,13 @@ class BagWriter:
         """Close the open chunk and flush the file if the last flush is flush_period_s old."""
         now = time.monotonic() if now is None else now
         if now - self._last_flush >= self._flush_period_s:
-            self._writer.flush()
-            self._last_flush = now
-            self.flushes += 1
+            self.flush(now)
+
+    def flush(self, now: float | None = None) -> None:
+        """Close the open chunk and flush the file now."""
+        self._writer.flush()
+        self._last_flush = time.monotonic() if now is None else now
+        self.flushes += 1
 
     def close(self) -> None:
         if self._closed:
@@ -218,6 +222,19 @@ def write_metadata(
     tmp = bag_dir / (METADATA_FILE + ".tmp")
     tmp.write_text(yaml.safe_dump(info, sort_keys=False))
     tmp.replace(bag_dir / METADATA_FILE)
+
+
+def metadata_counts(bag_dir: Path) -> dict[str, int]:
+    """Messages per topic as a closed bag's metadata.yaml states them."""
+    path = bag_dir / METADATA_FILE
+    try:
+        info = yaml.safe_load(path.read_text())["rosbag2_bagfile_information"]
+    except (OSError, KeyError, TypeError, yaml.YAMLError) as exc:
+        raise ValueError(f"{path}: no readable rosbag2 metadata ({exc})") from exc
+    return {
+        t["topic_metadata"]["name"]: int(t["message_count"])
+        for t in info["topics_with_message_count"]
+    }
 
 
 @dataclass

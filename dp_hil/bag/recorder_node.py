@@ -1,5 +1,9 @@
 """Recorder node: every topic of the vessel's namespace plus /clock and /diagnostics, raw CDR
-straight into a rosbag2 MCAP bag (no decode/encode on the hot path).
+straight into a rosbag2 MCAP bag (no decode/encode on the hot path). A managed node:
+configure opens the bag and records every topic as it is discovered (a latched setpoint is
+there before anything else); activate succeeds once every topic of the `topics` list is
+subscribed and matched (so a launcher can start the plant knowing nothing is missed);
+deactivate flushes; stopping the process drains what DDS still holds, then closes the bag.
 
 QoS is adapted to the publishers found on each topic (a reliable subscription gets nothing from
 a best-effort publisher; a transient-local one would not match a volatile publisher): reliable
@@ -9,30 +13,26 @@ receive time, publish time the source time. New topics are picked up while recor
 
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from dp_hil.bag.bagfile import BagWriter, QosDict, qos_dict
-from dp_hil.node_params import RECORDER, RecorderSettings
+from dp_hil.bag.params import RECORDER, RecorderSettings
 from dp_hil.ros.node import OK, DpNode, run_node
 from dp_hil.ros.qos import LOSSLESS_READER_DEPTH
-from dp_hil.ros.topics import CLOCK, DIAGNOSTICS
+from dp_hil.ros.topics import CLOCK, DIAGNOSTICS, message_class
 
 GLOBAL_TOPICS = (CLOCK, DIAGNOSTICS)
 # Reader queue: deep enough to ride out a lagging process and transient-local history bursts.
 READER_DEPTH = LOSSLESS_READER_DEPTH
-
-
-def message_class(type_name: str) -> type:
-    """`geometry_msgs/msg/PoseStamped` -> the rclpy message class."""
-    package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)  # type: ignore[no-any-return]
+DRAIN_QUIET_S = 0.3
+DRAIN_MAX_S = 5.0
 
 
 def adapted_qos(publishers: Sequence[TopicEndpointInfo]) -> QoSProfile:
@@ -59,15 +59,44 @@ def offered(p: TopicEndpointInfo) -> QosDict:
 class RecorderNode(DpNode[RecorderSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", RECORDER, **kwargs)
+        self._bag: BagWriter | None = None
+        self._recorded: dict[str, Any] = {}
+        self._skipped: dict[str, str] = {}
+        self._last_write = 0.0
+        self._timers: list[Any] = []
+
+    def configure(self) -> None:
         s = self.settings
         self._bag = BagWriter(
             Path(s.output), s.flush_period_s, {"dp_hil": {"run_info": s.run_info}}
         )
-        self._recorded: dict[str, Any] = {}
-        self._skipped: dict[str, str] = {}
-        self.create_timer(0.25, self._discover, clock=self.steady)
-        self.create_timer(min(0.1, s.flush_period_s), self._bag.maybe_flush, clock=self.steady)
-        self.get_logger().info(f"recording to {self._bag.path}")
+        self._timers = [
+            self.create_timer(0.25, self._discover, clock=self.steady),
+            self.create_timer(min(0.1, s.flush_period_s), self._bag.maybe_flush, clock=self.steady),
+        ]
+        self._discover()
+        self.log.info(f"recording to {self._bag.path}")
+
+    def unmatched(self) -> list[str]:
+        """Listed topics not yet subscribed, or subscribed with no publisher matched."""
+        return [
+            f"{t} (recorder)"
+            for t in self.settings.topics
+            if t not in self._recorded or self._recorded[t].get_publisher_count() < 1
+        ]
+
+    def deactivate(self) -> None:
+        if self._bag is not None:
+            self._bag.flush()
+
+    def cleanup(self) -> None:
+        for timer in self._timers:
+            self.destroy_timer(timer)
+        self._timers = []
+        for sub in self._recorded.values():
+            self.destroy_subscription(sub)
+        self._recorded = {}
+        self._close()
 
     def _wanted(self, topic: str) -> bool:
         if self.settings.topics:
@@ -90,6 +119,7 @@ class RecorderNode(DpNode[RecorderSettings]):
             except (ImportError, AttributeError, ValueError) as exc:
                 self._skip(topic, f"type {types[0]} not importable ({exc})")
                 continue
+            assert self._bag is not None
             self._bag.add_topic(
                 topic,
                 types[0],
@@ -97,18 +127,24 @@ class RecorderNode(DpNode[RecorderSettings]):
                 str(publishers[0].topic_type_hash),
             )
             self._recorded[topic] = self.create_subscription(
-                msg_type, topic, self._writer_for(topic), adapted_qos(publishers), raw=True
+                msg_type,
+                topic,
+                cast(Callable[[bytes], None], self._writer_for(topic)),
+                adapted_qos(publishers),
+                raw=True,
             )
 
     def _skip(self, topic: str, why: str) -> None:
         if self._skipped.get(topic) != why:
             self._skipped[topic] = why
-            self.get_logger().warning(f"not recording {topic}: {why}")
+            self.log.warning(f"not recording {topic}: {why}")
 
     def _writer_for(self, topic: str) -> Callable[[bytes, dict[str, int]], None]:
+        assert self._bag is not None
         write = self._bag.write
 
         def record(data: bytes, info: dict[str, int]) -> None:
+            self._last_write = time.monotonic()
             write(
                 topic,
                 data,
@@ -119,18 +155,32 @@ class RecorderNode(DpNode[RecorderSettings]):
         return record
 
     def health(self) -> tuple[int, str, dict[str, Any]]:
-        values: dict[str, Any] = {
-            "bag": str(self._bag.path),
-            "recording": ",".join(sorted(self._recorded)),
-            "flushes": self._bag.flushes,
-        }
+        if self._bag is None:
+            return OK, "no bag open", {}
+        values: dict[str, Any] = {"bag": str(self._bag.path), "flushes": self._bag.flushes}
         values.update({f"count[{t}]": info.count for t, info in self._bag.topics.items()})
         return OK, f"{len(self._recorded)} topics", values
 
-    def on_shutdown(self) -> None:
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        """Take what the publishers' reliable history still delivers: until quiet for
+        DRAIN_QUIET_S (at most DRAIN_MAX_S), so a stop right after the run loses nothing."""
+        if self._bag is None:
+            return
+        deadline = time.monotonic() + DRAIN_MAX_S
+        self._last_write = max(self._last_write, time.monotonic())
+        while time.monotonic() < min(deadline, self._last_write + DRAIN_QUIET_S):
+            executor.spin_once(timeout_sec=0.05)
+
+    def finish(self) -> None:
+        self._close()
+
+    def _close(self) -> None:
+        if self._bag is None:
+            return
         self._bag.close()
         total = sum(t.count for t in self._bag.topics.values())
-        self.get_logger().info(f"closed {self._bag.path}: {total} messages")
+        self.log.info(f"closed {self._bag.path}: {total} messages")
+        self._bag = None
 
 
 def main(args: Sequence[str] | None = None) -> None:

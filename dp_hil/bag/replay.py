@@ -23,9 +23,8 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from dp_hil.bag.bagfile import QosDict, read_bag
-from dp_hil.bag.recorder_node import message_class
 from dp_hil.ros.conversions import ns_to_time
-from dp_hil.ros.topics import CLOCK
+from dp_hil.ros.topics import CLOCK, message_class
 
 
 def qos_profile(offered: Sequence[QosDict]) -> QoSProfile:

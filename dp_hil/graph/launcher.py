@@ -1,8 +1,11 @@
-"""`dp-hil run`: start the four nodes as OS processes, wait for the graph, run, stop, report.
+"""`dp-hil run`: start the nodes as OS processes, bring them up through their lifecycle, run,
+stop, report.
 
-The launcher's own rclpy node (RunMonitor) publishes the setpoint, starts the plant through its
-~/start service once every connection of the topic contract is discovered, and subscribes raw
-(no deserialization on the hot path) to the chain topics to build the run's trajectory.
+The launcher's own rclpy node (RunMonitor) publishes the setpoint, drives the lifecycle
+transitions (dp_hil.graph.lifecycle: configure all, activate the control side, the recorder,
+then the plant) and subscribes raw (no deserialization on the hot path) to the chain topics of
+the topic table to build the run's trajectory. The plant deactivates itself when the run is
+over. Which topics exist, who reads them and how many messages a run has: the topic table.
 """
 
 from __future__ import annotations
@@ -25,38 +28,30 @@ from typing import Any, TextIO
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 
 from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.analysis.samples import trajectory_from_samples
-from dp_hil.node_params import params_file_data, params_yaml, scenario_parameters
-from dp_hil.ros.conversions import (
-    eta_from_pose,
-    pose_msg,
-)
+from dp_hil.bag.bagfile import metadata_counts
+from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, ManagedGraph
+from dp_hil.ros.conversions import eta_from_pose, pose_msg
 from dp_hil.ros.node import RT_PRIORITY_ENV
 from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.ros.topics import (
-    CLOCK,
-    CONTROL_WRENCH,
     DIAGNOSTICS,
-    DISTURBANCE_ESTIMATE,
-    DISTURBANCE_TRUTH,
     POSE,
     SETPOINT,
-    THRUST_ALLOCATED,
-    THRUST_APPLIED,
-    THRUST_COMMAND,
-    THRUST_SOURCE_TOPICS,
-    TWIST,
+    absolute,
+    existing,
+    expected_counts,
+    message_class,
 )
+from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import Scenario
 from dp_hil.sim.trajectory import Trajectory
 
@@ -67,33 +62,16 @@ NODE_MODULES = {
     "allocator": "dp_allocation.allocator_node",
 }
 RECORDER_MODULE = "dp_hil.bag.recorder_node"
-MODULES = {**NODE_MODULES, "recorder": RECORDER_MODULE}
-# topic -> (type, publishers, subscribers) the launcher must see before it starts the plant;
-# the launcher's own monitor is one of the subscribers, the observer's thrust input is added
-# by connections().
-CONNECTIONS: dict[str, tuple[type, int, int]] = {
-    POSE: (PoseStamped, 1, 2),
-    TWIST: (TwistStamped, 1, 3),
-    THRUST_APPLIED: (WrenchStamped, 1, 1),
-    DISTURBANCE_TRUTH: (WrenchStamped, 1, 1),
-    DISTURBANCE_ESTIMATE: (WrenchStamped, 1, 2),
-    CONTROL_WRENCH: (WrenchStamped, 1, 2),
-    THRUST_COMMAND: (JointState, 1, 2),
-    SETPOINT: (PoseStamped, 1, 1),
+MODULES = {
+    **NODE_MODULES,
+    "recorder": RECORDER_MODULE,
+    "lifecycle_manager": "dp_hil.graph.lifecycle",
 }
-
-
-# published only for an observer that reads it (allocator parameter publish_allocated)
-_ON_DEMAND: dict[str, tuple[type, int, int]] = {THRUST_ALLOCATED: (WrenchStamped, 1, 1)}
-
-
-def connections(observer_thrust: str) -> dict[str, tuple[type, int, int]]:
-    """CONNECTIONS with the observer counted on the thrust topic it reads."""
-    topic = THRUST_SOURCE_TOPICS[observer_thrust]
-    msg_type, pubs, subs = {**CONNECTIONS, **_ON_DEMAND}[topic]
-    return {**CONNECTIONS, topic: (msg_type, pubs, subs + 1)}
-
-
+# discovery time given to an already running graph before ours is checked against it
+DUPLICATE_SETTLE_S = 0.25
+# Fast DDS participant profile: announce for 3 s at start-up (the file says why)
+DISCOVERY_PROFILE = Path(__file__).with_name("fastdds_discovery.xml")
+PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 STOP_TIMEOUT_S = 10.0
 RECORDER_STOP_TIMEOUT_S = 60.0
 _PR_SET_PDEATHSIG = 1
@@ -131,6 +109,7 @@ def ros_environment(domain_id: int | None, rt_priority: int = 0) -> dict[str, st
     """
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault(PROFILE_ENV, str(DISCOVERY_PROFILE))
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     env[RT_PRIORITY_ENV] = str(rt_priority)
@@ -211,19 +190,20 @@ class NodeReport:
 
 
 class RunMonitor(Node):
-    """Setpoint publisher, plant starter and raw recorder of the chain topics for one run."""
+    """Setpoint publisher, lifecycle driver and raw recorder of the chain topics for one run."""
 
-    def __init__(self, scn: Scenario, namespace: str, context: Context) -> None:
+    def __init__(
+        self, scn: Scenario, params: dict[str, dict[str, Any]], namespace: str, context: Context
+    ) -> None:
         super().__init__("dp_hil_launcher", namespace=namespace, context=context)
-        self.connections = connections(scn.observer_thrust)
-        self.raw: dict[str, list[bytes]] = {
-            topic: [] for topic in self.connections if topic != SETPOINT
-        }
-        for topic, (msg_type, _, _) in self.connections.items():
-            if topic != SETPOINT:
-                self.create_subscription(
-                    msg_type, topic, self._recorder(topic), CHAIN_READER_QOS, raw=True
-                )
+        self.chain = [t for t in existing(params) if t.chain]
+        self.raw: dict[str, list[bytes]] = {t.name: [] for t in self.chain}
+        self._subs = [
+            self.create_subscription(
+                message_class(t.type), t.name, self.raw[t.name].append, CHAIN_READER_QOS, raw=True
+            )
+            for t in self.chain
+        ]
         self.reports: dict[str, NodeReport] = {}
         self.plant = self.report("plant")
         self.create_subscription(
@@ -231,11 +211,6 @@ class RunMonitor(Node):
         )
         self._setpoint_pub = self.create_publisher(PoseStamped, SETPOINT, SETPOINT_QOS)
         self._setpoint = scn.eta_d
-        self.start_client = self.create_client(Trigger, "plant/start")
-
-    def _recorder(self, topic: str) -> Callable[[bytes], None]:
-        samples = self.raw[topic]
-        return samples.append
 
     def report(self, node: str) -> NodeReport:
         return self.reports.setdefault(node, NodeReport())
@@ -250,18 +225,13 @@ class RunMonitor(Node):
     def publish_setpoint(self) -> None:
         self._setpoint_pub.publish(pose_msg(self._setpoint, 0))
 
-    def missing_connections(self, lockstep: bool) -> list[str]:
-        missing = []
-        for topic, (_, pubs, subs) in self.connections.items():
-            name = self.resolve_topic_name(topic)
-            n_pub, n_sub = self.count_publishers(name), self.count_subscribers(name)
-            if n_pub < pubs or n_sub < subs:
-                missing.append(f"{name}: {n_pub}/{pubs} publishers, {n_sub}/{subs} subscribers")
-        if lockstep and self.count_publishers(CLOCK) < 1:
-            missing.append(f"{CLOCK}: no publisher")
-        if not self.start_client.service_is_ready():
-            missing.append(f"{self.resolve_topic_name('plant/start')}: service not ready")
-        return missing
+    def unmatched(self) -> list[str]:
+        """Chain topics the monitor's own subscriptions are not matched on yet."""
+        return [
+            self.resolve_topic_name(t.name)
+            for t, sub in zip(self.chain, self._subs, strict=True)
+            if sub.get_publisher_count() < 1
+        ]
 
     def latest_pose(self) -> np.ndarray | None:
         samples = self.raw[POSE]
@@ -300,23 +270,6 @@ class _StopFlag:
             signal.signal(sig, handler)
 
 
-def expected_counts(steps: int, observer_thrust: str = "applied") -> dict[str, int]:
-    """Messages published per chain topic in a run of `steps` samples: states 0..N, and the
-    control side answers every state (also N, which the plant no longer integrates)."""
-    counts = {
-        POSE: steps + 1,
-        TWIST: steps + 1,
-        DISTURBANCE_ESTIMATE: steps + 1,
-        CONTROL_WRENCH: steps + 1,
-        THRUST_COMMAND: steps + 1,
-        THRUST_APPLIED: steps,
-        DISTURBANCE_TRUTH: steps,
-    }
-    if observer_thrust == "allocated":
-        counts[THRUST_ALLOCATED] = steps + 1
-    return counts
-
-
 def run_graph(
     scn: Scenario,
     mode: str = "lockstep",
@@ -333,44 +286,43 @@ def run_graph(
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
     param_overrides: per-node parameter values applied on top of the scenario's.
-    record: also run the recorder (started first, stopped last) into <out>/bag.
+    record: also run the recorder (started and configured first, stopped first) into <out>/bag.
     """
     out = out_dir or default_out_dir(scn, mode)
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     lockstep = mode == "lockstep"
     ns = namespace if namespace.startswith("/") else "/" + namespace
-    params = scenario_parameters(scn, mode)
-    for node, values in (param_overrides or {}).items():
-        params[node].update(values)
+    params = scn.graph_parameters(mode, param_overrides)
     run_info = {"scenario": scn.name, "mode": mode, "namespace": ns, "parameters": params}
+    need = expected_counts(scn.steps, params)
     names = list(NODE_MODULES)
+    node_params: dict[str, dict[str, Any]] = dict(params)
     if record:
-        params = {
-            **params,
-            "recorder": {
-                "output": str(out / "bag"),
-                "topics": [""],
-                "flush_period_s": 0.5,
-                "run_info": params_yaml(run_info),
-            },
+        recorded = [absolute(t.name, ns) for t in existing(params)]
+        node_params["recorder"] = {
+            "output": str(out / "bag"),
+            "topics": recorded,
+            "flush_period_s": 0.5,
+            "run_info": params_yaml(run_info),
         }
-        names.insert(0, "recorder")  # up first, so nothing is published before it listens
+        names.insert(0, "recorder")  # configured first, so nothing is published before it listens
     params_file = out / "params.yaml"
-    params_file.write_text(params_yaml(params_file_data(params, ns, use_sim_time=lockstep)))
+    params_file.write_text(params_yaml(params_file_data(node_params, ns, use_sim_time=lockstep)))
     env = ros_environment(domain_id, rt_priority if not lockstep else 0)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+    for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_ENV):  # the launcher's own node too
+        os.environ[key] = env[key]
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
-    need = expected_counts(scn.steps, scn.observer_thrust)
 
     context = Context()
     rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     procs: dict[str, NodeProcess] = {}
     codes: dict[str, int] = {}
+    monitor: RunMonitor | None = None
+    executor = SingleThreadedExecutor(context=context)
     try:
         with _StopFlag() as stop:
-            monitor = RunMonitor(scn, ns, context)
-            executor = SingleThreadedExecutor(context=context)
+            monitor = RunMonitor(scn, params, ns, context)
             executor.add_node(monitor)
             # the recorder is not in the loop: normal priority, so it never competes with it
             recorder_env = {**env, RT_PRIORITY_ENV: "0"}
@@ -378,7 +330,6 @@ def run_graph(
                 n: start_node(n, ns, params_file, recorder_env if n == "recorder" else env, log_dir)
                 for n in names
             }
-            monitor.publish_setpoint()
 
             def spin() -> None:
                 executor.spin_once(timeout_sec=0.02)
@@ -400,66 +351,76 @@ def run_graph(
                         raise RunError(f"{what}: {detail()}")
                     spin()
 
+            graph = ManagedGraph(monitor, names, spin)
             deadline = time.monotonic() + connect_timeout_s
-            wait(
-                f"graph not connected after {connect_timeout_s:.0f} s",
-                lambda: not monitor.missing_connections(lockstep),
-                deadline,
-                lambda: "; ".join(monitor.missing_connections(lockstep)),
-            )
-            # visible in the graph is not matched: every node reports its own endpoints
-            wait(
-                f"graph not connected after {connect_timeout_s:.0f} s",
-                lambda: monitor.plant.values.get("ready") == "True",
-                deadline,
-                lambda: f"plant reports {monitor.plant.values or 'nothing'}",
-            )
-            if record:
-                topics = {f"{ns}/{t}" for t in need} | ({CLOCK} if lockstep else set())
-                wait(
-                    f"recorder not subscribed after {connect_timeout_s:.0f} s",
-                    lambda: (
-                        topics
-                        <= set(monitor.report("recorder").values.get("recording", "").split(","))
-                    ),
-                    deadline,
-                    lambda: f"recorder reports {monitor.report('recorder').values}",
-                )
-            future = monitor.start_client.call_async(Trigger.Request())
-            wait(
-                "plant/start did not answer",
-                future.done,
-                time.monotonic() + 10.0,
-                lambda: "no response",
-            )
-            response = future.result()
-            if response is None or not response.success:
-                raise RunError(f"plant refused to start: {getattr(response, 'message', None)}")
+            try:
+                graph.wait_for_services(deadline)
+                graph.refuse_duplicates(domain, DUPLICATE_SETTLE_S)
+                graph.configure_all(deadline)
+                monitor.publish_setpoint()
+
+                def monitor_matched() -> None:
+                    wait(
+                        f"launcher not matched after {connect_timeout_s:.0f} s",
+                        lambda: not monitor.unmatched(),
+                        deadline,
+                        lambda: "no publisher matched on " + ", ".join(monitor.unmatched()),
+                    )
+
+                graph.activate_all(deadline, before_plant=monitor_matched)
+            except LifecycleError as exc:
+                failed = next((p for n, p in procs.items() if n in str(exc)), None)
+                tail = f"; its log {failed.log_path}:\n{failed.tail()}" if failed else ""
+                raise RunError(f"graph did not come up: {exc}{tail}") from exc
             run_start = time.monotonic()
             _wait_for_end(monitor, scn, need, spin, progress, lockstep, run_start, stall_timeout_s)
             run_wall = time.monotonic() - run_start
-            # last diagnostics: the plant's latency figures, the recorder's counts
-            settle = time.monotonic() + 3.0
-            controller_reports = monitor.report("controller").received
-            while time.monotonic() < settle and not (
-                monitor.plant.values.get("finished") == "True"
-                and monitor.report("controller").received > controller_reports
-                and (not record or _recorder_has(monitor, ns, need))
-            ):
-                spin()
+            # the plant deactivates itself after its last step; then the control side goes to
+            # its safe state too, and each node's deactivation publishes its final report
+            try:
+                until = time.monotonic() + 5.0
+                while graph.state("plant", until) != INACTIVE:
+                    if time.monotonic() > until:
+                        raise RunError("the plant did not deactivate after its last step")
+                    spin()
+                received = {n: monitor.report(n).received for n in NODE_MODULES}
+                for name in ("observer", "controller", "allocator"):
+                    if not graph.transition(name, "deactivate", until):
+                        raise RunError(f"{ns}/{name} refused to deactivate at the end of the run")
+                wait(
+                    "final reports",
+                    lambda: all(monitor.report(n).received > c for n, c in received.items()),
+                    time.monotonic() + 2.0,
+                    lambda: "a node did not report after its deactivation",
+                )
+            except LifecycleError as exc:
+                raise RunError(f"end of run: {exc}") from exc
+            # the recorder first: it drains what the still-running publishers hold, then closes
             recorder = procs.pop("recorder", None)
-            codes = stop_nodes(list(procs.values()))
-            if recorder is not None:  # last, and it may need a moment to write the summary
+            if recorder is not None:
                 codes.update(stop_nodes([recorder], RECORDER_STOP_TIMEOUT_S))
+            codes.update(stop_nodes(list(procs.values())))
             procs = {}
     finally:
         if procs:
             codes.update(stop_nodes(list(procs.values())))
+        if monitor is not None:  # gone from the graph now, not when collected
+            executor.shutdown()
+            monitor.destroy_node()  # type: ignore[no-untyped-call]
         rclpy.try_shutdown(context=context)
-    failed = {name: code for name, code in codes.items() if code != 0}
-    if failed:
-        raise RunError(f"nodes did not exit cleanly: {failed} (logs in {log_dir})")
-    traj = trajectory_from_samples(monitor.raw, scn.plant.thruster_names, scn.plant.B)
+    failed_codes = {name: code for name, code in codes.items() if code != 0}
+    if failed_codes:
+        raise RunError(f"nodes did not exit cleanly: {failed_codes} (logs in {log_dir})")
+    if record:
+        in_bag = metadata_counts(out / "bag")
+        short = {
+            t: f"{in_bag.get(absolute(t, ns), 0)}/{c}"
+            for t, c in need.items()
+            if in_bag.get(absolute(t, ns), 0) < c
+        }
+        if short:
+            raise RunError(f"the bag {out / 'bag'} lacks messages: {short}")
+    traj = trajectory_from_samples(monitor.raw, scn.plant.config.thruster_names, scn.plant.config.B)
     metrics = compute_metrics(traj, scn.eta_d)
     sim_time = float(traj.t[-1])
     metrics["graph"] = {
@@ -480,11 +441,6 @@ def run_graph(
     traj.save_npz(str(out / "trajectory.npz"))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return RunResult(traj, metrics, codes, metrics["graph"]["messages"], run_wall, out)
-
-
-def _recorder_has(monitor: RunMonitor, ns: str, need: dict[str, int]) -> bool:
-    values = monitor.report("recorder").values
-    return all(int(values.get(f"count[{ns}/{t}]", "0")) >= c for t, c in need.items())
 
 
 def _wait_for_end(

@@ -1,4 +1,15 @@
-"""What every dp_hil node shares: parameters, 1 Hz diagnostics, input staleness, clean shutdown.
+"""What every dp_hil node shares: a ROS 2 managed (lifecycle) node with the parameter bridge,
+endpoints from the topic table, 1 Hz diagnostics, input staleness and a clean shutdown.
+
+The control plane is ROS's own lifecycle (`ros2 lifecycle get/set`, or the launcher and
+`lifecycle_manager` for whole graphs):
+- construct (unconfigured): parameters declared and validated; a bad one ends the process
+  with exit code 2 and the parameter named;
+- configure: endpoints created from the topic table;
+- activate: refused (FAILURE, so the node stays inactive and the manager retries) until every
+  endpoint is matched pairwise with the peers the table requires; then the node works;
+- deactivate: the node's safe state (the plant applies zero thrust); inputs are ignored;
+- cleanup: endpoints destroyed. Diagnostics report; they never command.
 
 Shutdown: rclpy's own signal handlers end busy nodes with tracebacks, so nodes install their
 own SIGINT/SIGTERM handlers that set a flag, and spin a SingleThreadedExecutor with spin_once
@@ -21,67 +32,148 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from dp_common.params import NodeContract
 from dp_hil.ros.param_bridge import ParameterBridge
-from dp_hil.ros.qos import CHAIN_QOS, DIAGNOSTICS_QOS
-from dp_hil.ros.topics import DIAGNOSTICS
+from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES
+from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, message_class, publications, subscriptions
 
 T = TypeVar("T")
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 # An input older than this [s, wall] is reported stale once the node has received it.
 STALE_AFTER_S = 1.0
 EXIT_BAD_PARAMETER = 2
 RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"
 
 
-class DpNode(Node, Generic[T]):
-    """Base of the four nodes. Subclasses implement `health()` for their diagnostics.
+class DpNode(LifecycleNode, Generic[T]):
+    """Base of the dp_hil nodes. Subclasses implement the lifecycle hooks configure(),
+    activate(), deactivate() and health() (their diagnostics).
 
-    Chain endpoints are created with chain_publisher / chain_subscription, which also record
-    how many peers each must be matched with. `connected` is True once every one is matched
-    pairwise (not only visible in the graph); diagnostics report it at once when it turns
-    True, and the plant starts stepping only when every node of its vessel reports it.
+    Endpoints are created with publisher / subscription, which take the message type and QoS
+    from the topic table and record how many peers each must be matched with before the node
+    may be activated.
     """
 
     def __init__(self, name: str, contract: NodeContract[T], **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.params = ParameterBridge(self, contract, self.on_settings)
+        self.active = False
         self._inputs: dict[str, float | None] = {}
         self._links: list[tuple[str, Callable[[], int], int]] = []
-        self.connected = False
+        self._endpoints: list[Publisher | Subscription] = []
+        self._reported_unmatched: list[str] | None = None
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
-        self._link_timer = self.create_timer(0.05, self._check_links, clock=self.steady)
 
-    def chain_publisher(self, msg_type: type, topic: str, readers: int = 1) -> Publisher:
-        pub = self.create_publisher(msg_type, topic, CHAIN_QOS)
+    @property
+    def log(self) -> RcutilsLogger:
+        logger: RcutilsLogger = self.get_logger()  # type: ignore[no-untyped-call]
+        return logger
+
+    # --- endpoints from the topic table -------------------------------------------------
+    def publisher(self, topic: str, readers: int | None = None) -> Publisher:
+        """A publisher of a table topic; readers: peers to match (default: the table's)."""
+        row = BY_NAME[topic]
+        if readers is None:
+            readers = dict((t.name, n) for t, n in self.table_publications()).get(topic, 0)
+        pub = self.create_publisher(message_class(row.type), topic, PROFILES[row.qos])
+        self._endpoints.append(pub)
         if readers > 0:
             self._links.append((f"{topic} (readers)", pub.get_subscription_count, readers))
         return pub
 
-    def chain_subscription(
-        self, msg_type: type, topic: str, callback: Callable[[Any], None], writers: int = 1
+    def subscription(
+        self, topic: str, callback: Callable[[Any], None], writers: int = 1
     ) -> Subscription:
-        sub = self.create_subscription(msg_type, topic, callback, CHAIN_QOS)
+        row = BY_NAME[topic]
+        sub = self.create_subscription(message_class(row.type), topic, callback, PROFILES[row.qos])
+        self._endpoints.append(sub)
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
         return sub
 
+    def table_publications(self) -> list[tuple[Any, int]]:
+        return publications(self.get_name(), self.params.values)
+
+    def table_subscriptions(self) -> list[str]:
+        return [t.name for t in subscriptions(self.get_name(), self.params.values)]
+
     def unmatched(self) -> list[str]:
         return [f"{name} {count()}/{need}" for name, count, need in self._links if count() < need]
 
-    def _check_links(self) -> None:
-        connected = not self.unmatched()
-        if connected != self.connected:
-            self.connected = connected
-            self.publish_diagnostics()
+    # --- lifecycle ----------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.configure()
+        except ValueError as exc:
+            self.log.error(f"configure failed: {exc}")
+            self._destroy_endpoints()
+            return FAILURE
+        self.publish_diagnostics()
+        return SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        missing = self.unmatched()
+        if missing:
+            if missing != self._reported_unmatched:  # the manager retries: say it once
+                self.log.warning("not activated yet, unmatched: " + "; ".join(missing))
+                self._reported_unmatched = missing
+            return FAILURE
+        self._reported_unmatched = None
+        self.active = True
+        self.activate()
+        self.publish_diagnostics()
+        return SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.deactivate()
+        self.publish_diagnostics()
+        return SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._destroy_endpoints()
+        self.cleanup()
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        return SUCCESS
+
+    def _destroy_endpoints(self) -> None:
+        for endpoint in self._endpoints:
+            if isinstance(endpoint, Publisher):
+                self.destroy_publisher(endpoint)
+            else:
+                self.destroy_subscription(endpoint)
+        self._endpoints.clear()
+        self._links.clear()
+        self._inputs.clear()
+
+    def lifecycle_state(self) -> str:
+        return str(self._state_machine.current_state[1])
+
+    # --- hooks for the subclasses -------------------------------------------------------
+    def configure(self) -> None:
+        """Create endpoints (publisher / subscription); raise ValueError to refuse."""
+
+    def activate(self) -> None:
+        """Start working (every endpoint is matched)."""
+
+    def deactivate(self) -> None:
+        """Go to the safe state."""
+
+    def cleanup(self) -> None:
+        """Forget run state (endpoints are already destroyed)."""
 
     @property
     def settings(self) -> T:
@@ -103,15 +195,16 @@ class DpNode(Node, Generic[T]):
 
     def publish_diagnostics(self) -> None:
         level, message, values = self.health()
-        values["connected"] = self.connected
-        if not self.connected:
-            values["unmatched"] = "; ".join(self.unmatched())
+        values["lifecycle"] = self.lifecycle_state()
+        unmatched = self.unmatched()
+        if unmatched:
+            values["unmatched"] = "; ".join(unmatched)
         now = time.monotonic()
         problems = []
         for topic, seen in self._inputs.items():
             age = None if seen is None else now - seen
             values[f"age_s[{topic}]"] = "never" if age is None else f"{age:.3f}"
-            if age is not None and age > STALE_AFTER_S:
+            if self.active and age is not None and age > STALE_AFTER_S:
                 problems.append(f"stale {topic} ({age:.1f} s)")
         if problems and level == OK:
             level = WARN
@@ -128,7 +221,10 @@ class DpNode(Node, Generic[T]):
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(msg)
 
-    def on_shutdown(self) -> None:
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        """After a stop request, before finish(): take what is still queued (the recorder)."""
+
+    def finish(self) -> None:
         """Last words before the node is destroyed (e.g. a summary in the log)."""
 
 
@@ -150,7 +246,9 @@ def apply_rt_priority(log: Callable[[str], None]) -> None:
 
 def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(
+        args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO
+    )
     stop = {"requested": False}
 
     def request_stop(signum: int, frame: FrameType | None) -> None:
@@ -168,15 +266,16 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     # again and again in the control loop (collections of a big heap cost milliseconds).
     gc.collect()
     gc.freeze()
-    apply_rt_priority(node.get_logger().info)
+    apply_rt_priority(node.log.info)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while not stop["requested"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+        node.drain(executor)
     finally:
-        node.on_shutdown()  # also after an exception: the recorder must close its bag
+        node.finish()  # also after an exception: the recorder must close its bag
         executor.remove_node(node)
-        node.destroy_node()
+        node.destroy_node()  # type: ignore[no-untyped-call]
         rclpy.try_shutdown()
     return 0

@@ -35,3 +35,11 @@ DIAGNOSTICS_QOS = QoSProfile(
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
 )
+
+# the topic table's QoS names (dp_hil.ros.topics)
+PROFILES = {
+    "chain": CHAIN_QOS,
+    "setpoint": SETPOINT_QOS,
+    "clock": CLOCK_QOS,
+    "diagnostics": DIAGNOSTICS_QOS,
+}

@@ -1,4 +1,23 @@
-"""Topic names of the contract (relative to the vessel namespace, except /clock, /diagnostics)."""
+"""The topic table: the graph's shape as data, read by the nodes, the launcher, the recorder and
+the analysis (instead of the same names and counts written in each).
+
+Each row: topic (relative to the vessel namespace, or absolute), message type, the node that
+publishes it, the nodes that read it (each possibly under a condition), its QoS, the condition
+under which it exists, and how many messages a run of N samples carries (N + per_run).
+A condition is (node, parameter, value): true when that node's parameter has that value; a node
+evaluates only conditions on its own parameters (the plant cannot know the observer's input).
+ROS-free: message types are names; `message_class` imports one.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+Condition = tuple[str, str, Any]  # (node, parameter, value)
+NODES = ("plant", "observer", "controller", "allocator")
 
 POSE = "state/pose"
 TWIST = "state/twist"
@@ -12,11 +31,162 @@ SETPOINT = "setpoint"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 
-# the observer's thrust input, by `observer_thrust`: what the plant applied (eq 24, B tau_p),
-# what the allocator sent to the thrusters (B u: eq 24 as a vessel without thrust measurement
-# has it), or what the controller asked for before any saturation (eq 8, B tau_c)
-THRUST_SOURCE_TOPICS = {
-    "applied": THRUST_APPLIED,
-    "allocated": THRUST_ALLOCATED,
-    "commanded": CONTROL_WRENCH,
-}
+
+@dataclass(frozen=True)
+class Reader:
+    node: str
+    when: Condition | None = None
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str
+    publisher: str  # a node, "operator" (setpoint) or "every node"
+    readers: tuple[Reader, ...]
+    qos: str  # a key of dp_hil.ros.qos.PROFILES
+    per_run: int | None  # messages in a run of N samples: N + per_run; None: not per sample
+    when: Condition | None = None
+    control_side_may_read: bool = True  # False: ground truth, for the recorder and analysis only
+
+    @property
+    def chain(self) -> bool:
+        """A topic of the sample chain: one message per sample, stamped with its k."""
+        return self.per_run is not None
+
+
+_WRENCH = "geometry_msgs/msg/WrenchStamped"
+_THRUST_FROM = ("observer", "thrust_source")
+TOPICS: tuple[Topic, ...] = (
+    Topic(
+        POSE,
+        "geometry_msgs/msg/PoseStamped",
+        "plant",
+        (Reader("controller"),),
+        "chain",
+        1,
+    ),
+    Topic(
+        TWIST,
+        "geometry_msgs/msg/TwistStamped",
+        "plant",
+        (Reader("observer"), Reader("controller")),
+        "chain",
+        1,
+    ),
+    Topic(
+        THRUST_APPLIED,
+        _WRENCH,
+        "plant",
+        (Reader("observer", (*_THRUST_FROM, "applied")),),
+        "chain",
+        0,
+    ),
+    Topic(DISTURBANCE_TRUTH, _WRENCH, "plant", (), "chain", 0, control_side_may_read=False),
+    Topic(DISTURBANCE_ESTIMATE, _WRENCH, "observer", (Reader("controller"),), "chain", 1),
+    Topic(
+        CONTROL_WRENCH,
+        _WRENCH,
+        "controller",
+        (Reader("allocator"), Reader("observer", (*_THRUST_FROM, "commanded"))),
+        "chain",
+        1,
+    ),
+    Topic(
+        THRUST_COMMAND,
+        "sensor_msgs/msg/JointState",
+        "allocator",
+        (Reader("plant"),),
+        "chain",
+        1,
+    ),
+    Topic(
+        THRUST_ALLOCATED,
+        _WRENCH,
+        "allocator",
+        (Reader("observer", (*_THRUST_FROM, "allocated")),),
+        "chain",
+        1,
+        when=("allocator", "publish_allocated", True),
+    ),
+    Topic(
+        SETPOINT,
+        "geometry_msgs/msg/PoseStamped",
+        "operator",
+        (Reader("controller"),),
+        "setpoint",
+        None,
+    ),
+    Topic(
+        CLOCK,
+        "rosgraph_msgs/msg/Clock",
+        "plant",
+        (),
+        "clock",
+        None,
+        when=("plant", "mode", "lockstep"),
+    ),
+    Topic(
+        DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "every node", (), "diagnostics", None
+    ),
+)
+BY_NAME = {t.name: t for t in TOPICS}
+CHAIN_TOPICS = tuple(t.name for t in TOPICS if t.chain)
+
+
+def holds(condition: Condition | None, params: Mapping[str, Mapping[str, Any]]) -> bool | None:
+    """True/False if the condition can be evaluated on params (node -> values), else None."""
+    if condition is None:
+        return True
+    node, name, value = condition
+    if node not in params or name not in params[node]:
+        return None
+    return bool(params[node][name] == value)
+
+
+def existing(params: Mapping[str, Mapping[str, Any]]) -> tuple[Topic, ...]:
+    """The topics a graph with these parameters has (an unknowable condition counts as true)."""
+    return tuple(t for t in TOPICS if holds(t.when, params) is not False)
+
+
+def readers(topic: Topic, params: Mapping[str, Mapping[str, Any]]) -> tuple[str, ...]:
+    """The nodes certain to read topic under params (unknowable conditions: not counted)."""
+    return tuple(r.node for r in topic.readers if holds(r.when, params))
+
+
+def publications(node: str, own: Mapping[str, Any]) -> list[tuple[Topic, int]]:
+    """(topic, readers it must be matched with) of every topic the node publishes."""
+    params = {node: own}
+    return [(t, len(readers(t, params))) for t in existing(params) if t.publisher == node]
+
+
+def subscriptions(node: str, own: Mapping[str, Any]) -> list[Topic]:
+    """The topics the node reads, given its own parameters."""
+    params = {node: own}
+    return [t for t in existing(params) if node in readers(t, params)]
+
+
+def thrust_source_topic(source: str) -> str:
+    """The topic an observer with thrust_source `source` reads its thrust from."""
+    for t in TOPICS:
+        for r in t.readers:
+            if r.node == "observer" and r.when == (*_THRUST_FROM, source):
+                return t.name
+    raise ValueError(f"no topic carries the observer's thrust source {source!r}")
+
+
+def expected_counts(steps: int, params: Mapping[str, Mapping[str, Any]]) -> dict[str, int]:
+    """Messages per chain topic in a run of `steps` samples: states 0..N, and the control side
+    answers every state (also N, which the plant no longer integrates)."""
+    return {t.name: steps + t.per_run for t in existing(params) if t.per_run is not None}
+
+
+def absolute(name: str, namespace: str) -> str:
+    return name if name.startswith("/") else f"{namespace.rstrip('/')}/{name}"
+
+
+def message_class(type_name: str) -> type:
+    """`geometry_msgs/msg/PoseStamped` -> the rclpy message class."""
+    package, kind, name = type_name.split("/")
+    cls: type = getattr(importlib.import_module(f"{package}.{kind}"), name)
+    return cls

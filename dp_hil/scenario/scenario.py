@@ -1,5 +1,25 @@
-"""Scenario files (config/scenarios/*.yaml): one DP case, turned into the four core configs.
+"""Scenario files (config/scenarios/*.yaml): one DP case, mapped onto the nodes' parameters.
 
+One function, `scenario_parameters`, turns a scenario file into per-node parameter values; the
+node graph runs on exactly those values and the in-process loop builds its core configs from
+them through the same contracts (`dp_*/params.py`), so the two cannot drift. Every default is
+the contract's (which takes it from the core's config): a key the file leaves out is the
+parameter's default.
+
+Sections:
+  rate_hz, duration_s                     plant timing
+  vessel: {M, D, thrusters}              the true vessel the plant integrates (M, D full 3x3,
+                                          3 diagonal or 9 row-major; thruster positions and
+                                          physical limits)
+  model: {M, D, thrusters}               what observer, controller and allocator believe;
+                                          each key defaults to the vessel's
+  initial: {x, y, psi_deg, nu}, setpoint: {x, y, psi_deg}
+  observer: nonlinear | none, observer_thrust: applied | allocated | commanded,
+  control_law: backstepping
+  gains, fuzzy, reference_model, allocation, disturbance: {key: value} -> the parameter
+                                          `<section>.<key>` of whichever node has it
+  plant / observer / controller / allocator (as mappings): parameters passed to that node
+                                          as they are, e.g. `plant: {substeps: 8}`
 Unknown keys are errors (a typo must not silently fall back to a default). Angles in the file
 are degrees where the key says `_deg`; everything else is SI.
 """
@@ -8,103 +28,246 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from dp_allocation.allocation import AllocationConfig, Feasibility, feasibility
+from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_common.arrays import FloatArray
-from dp_common.thrusters import CS2_THRUSTERS, Thruster
-from dp_common.validation import one_of, positive, vector
-from dp_common.vessel import CS2_D_DIAG, CS2_M_DIAG, VesselModel
-from dp_control.backstepping import BacksteppingConfig
-from dp_control.controller import ControllerConfig
-from dp_control.fuzzy import FuzzyConfig
-from dp_control.reference_model import ReferenceModelConfig
-from dp_hil.ros.topics import THRUST_SOURCE_TOPICS
-from dp_observer.observer import ObserverConfig
-from dp_plant.plant import PlantConfig
+from dp_common.params import NodeContract, flat
+from dp_control.params import CONTROLLER, ControllerSettings
+from dp_observer.params import OBSERVER, ObserverSettings
+from dp_plant.params import PLANT, PlantSettings, period_ns
 
-OBSERVERS = ("nonlinear", "none")
-
-_SCHEMA: dict[str, Any] = {
-    "name": None,
-    "description": None,
-    "rate_hz": None,
-    "duration_s": None,
-    "vessel": {"M": None, "D": None},
-    "plant": {"M": None, "D": None, "substeps": None},
-    "thrusters": None,
-    "allocation": {"method": None, "thrust_limits_N": None, "weights": None},
-    "initial": {"x": None, "y": None, "psi_deg": None, "nu": None},
-    "setpoint": {"x": None, "y": None, "psi_deg": None},
-    "disturbance": {"d": None},
-    "gains": {"K0": None, "K1": None, "K2": None},
-    "observer": None,
-    "observer_thrust": None,
-    "fuzzy": {
-        k: None
-        for k in ("enabled", "gamma_omega", "K3", "gamma_eps", "K4", "centers", "width", "scale")
-    },
-    "reference_model": {k: None for k in ("enabled", "omega", "zeta", "v_max", "a_max")},
+CONTRACTS: dict[str, NodeContract[Any]] = {
+    "plant": PLANT,
+    "observer": OBSERVER,
+    "controller": CONTROLLER,
+    "allocator": ALLOCATOR,
 }
-THRUST_SOURCES = tuple(THRUST_SOURCE_TOPICS)
-_THRUSTER_KEYS = {"name", "x", "y", "axis", "max_thrust_N"}
+OBSERVERS = {"nonlinear": True, "none": False}
+# sections whose keys are parameters `<section>.<key>` of the node(s) that have them
+PREFIX_SECTIONS = ("gains", "fuzzy", "reference_model", "allocation", "disturbance")
+_TOP_LEVEL = (
+    "name",
+    "description",
+    "rate_hz",
+    "duration_s",
+    "vessel",
+    "model",
+    "initial",
+    "setpoint",
+    "observer",
+    "observer_thrust",
+    "control_law",
+    *PREFIX_SECTIONS,
+    *CONTRACTS,
+)
+_THRUSTER_KEYS = ("name", "x", "y", "axis", "max_thrust_N")
 
 
-def _check_keys(data: Mapping[str, Any], schema: Mapping[str, Any], where: str) -> None:
-    for key, value in data.items():
-        if key not in schema:
-            raise ValueError(f"{where}{key}: unknown key; allowed: {sorted(schema)}")
-        sub = schema[key]
-        if sub is not None:
-            if not isinstance(value, Mapping):
-                raise ValueError(f"{where}{key}: expected a mapping, got {value!r}")
-            _check_keys(value, sub, f"{where}{key}.")
+class _Params:
+    """Per-node parameter values being collected; each set once, coerced to its ROS type."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, dict[str, Any]] = {node: {} for node in CONTRACTS}
+        self._where: dict[tuple[str, str], str] = {}
+
+    def put(self, node: str, name: str, value: Any, where: str) -> None:
+        spec = CONTRACTS[node].spec(name)
+        previous = self._where.get((node, name))
+        if previous is not None:
+            raise ValueError(f"{where}: sets {node} parameter {name} again (already by {previous})")
+        self._where[(node, name)] = where
+        self.values[node][name] = spec.coerce(value, where)
 
 
-def period_ns(rate_hz: float) -> int:
-    """Sample period in integer nanoseconds; stamps are k * period_ns, so they never drift."""
-    return round(1e9 / rate_hz)
+def _section(data: Mapping[str, Any], key: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
+    section = data.get(key, {})
+    if not isinstance(section, Mapping):
+        raise ValueError(f"{key}: expected a mapping, got {section!r}")
+    for k in section:
+        if k not in allowed:
+            raise ValueError(f"{key}.{k}: unknown key; allowed: {sorted(allowed)}")
+    return section
+
+
+def _thruster_arrays(items: Any, where: str) -> dict[str, list[Any]]:
+    if not isinstance(items, list) or not items:
+        raise ValueError(f"{where}: expected a non-empty list of {{name, x, y, axis}}")
+    rows = []
+    for i, item in enumerate(items):
+        if not isinstance(item, Mapping):
+            raise ValueError(f"{where}[{i}]: expected a mapping, got {item!r}")
+        unknown = set(item) - set(_THRUSTER_KEYS)
+        if unknown:
+            raise ValueError(f"{where}[{i}]: unknown keys {sorted(unknown)}")
+        missing = {"name", "x", "y", "axis"} - set(item)
+        if missing:
+            raise ValueError(f"{where}[{i}]: missing keys {sorted(missing)}")
+        rows.append({**item, "max_thrust_N": item.get("max_thrust_N", math.inf)})
+    return {
+        f"thrusters.{k}s" if k == "name" else f"thrusters.{k}": [r[k] for r in rows]
+        for k in _THRUSTER_KEYS
+    }
+
+
+def _pose(section: Mapping[str, Any], where: str, default: list[float]) -> list[float]:
+    def number(key: str, fallback: float) -> float:
+        value = section.get(key, fallback)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"{where}.{key}: expected a number, got {value!r}")
+        return float(value)
+
+    return [
+        number("x", default[0]),
+        number("y", default[1]),
+        math.radians(number("psi_deg", math.degrees(default[2]))),
+    ]
+
+
+def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The one mapping of a scenario file onto the nodes' parameters.
+
+    Returns, per node, the parameters the file sets (the rest keep the contract's defaults).
+    Errors name the offending key.
+    """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"scenario must be a mapping, got {type(data).__name__}")
+    for key in data:
+        if key not in _TOP_LEVEL:
+            raise ValueError(f"{key}: unknown key; allowed: {sorted(_TOP_LEVEL)}")
+    p = _Params()
+    for key in ("rate_hz", "duration_s"):
+        if key in data:
+            p.put("plant", key, data[key], key)
+
+    vessel = _section(data, "vessel", ("M", "D", "thrusters"))
+    model = _section(data, "model", ("M", "D", "thrusters"))
+    for matrix in ("M", "D"):
+        if matrix in vessel:
+            p.put("plant", f"vessel.{matrix}", flat(vessel[matrix]), f"vessel.{matrix}")
+        believed = model.get(matrix, vessel.get(matrix))
+        if believed is not None:
+            where = f"model.{matrix}" if matrix in model else f"vessel.{matrix} (model default)"
+            for node in ("observer", "controller"):
+                p.put(node, f"vessel.{matrix}", flat(believed), where)
+    physical = (
+        _thruster_arrays(vessel["thrusters"], "vessel.thrusters") if "thrusters" in vessel else {}
+    )
+    for name, values in physical.items():
+        p.put("plant", name, values, "vessel.thrusters")
+    modelled = (
+        _thruster_arrays(model["thrusters"], "model.thrusters")
+        if "thrusters" in model
+        else physical
+    )
+    allocation = _section(data, "allocation", ("method", "weights", "thrust_limits_N"))
+    for name, values in modelled.items():
+        if name != "thrusters.max_thrust_N" or "thrust_limits_N" not in allocation:
+            p.put(
+                "allocator",
+                name,
+                values,
+                "model.thrusters" if "thrusters" in model else "vessel.thrusters",
+            )
+    if "thrust_limits_N" in allocation:
+        p.put(
+            "allocator",
+            "thrusters.max_thrust_N",
+            allocation["thrust_limits_N"],
+            "allocation.thrust_limits_N",
+        )
+
+    initial = _section(data, "initial", ("x", "y", "psi_deg", "nu"))
+    if initial:
+        p.put(
+            "plant",
+            "initial.eta",
+            _pose(initial, "initial", list(PLANT.defaults()["initial.eta"])),
+            "initial",
+        )
+        if "nu" in initial:
+            p.put("plant", "initial.nu", initial["nu"], "initial.nu")
+    setpoint = _section(data, "setpoint", ("x", "y", "psi_deg"))
+    if setpoint:
+        missing = [k for k in ("x", "y", "psi_deg") if k not in setpoint]
+        if missing:
+            raise ValueError(f"setpoint: missing keys {missing} (a setpoint is x, y and psi_deg)")
+        p.put(
+            "controller",
+            "initial_setpoint",
+            _pose(setpoint, "setpoint", [0.0, 0.0, 0.0]),
+            "setpoint",
+        )
+
+    if "observer" in data and not isinstance(data["observer"], Mapping):
+        kind = str(data["observer"])
+        if kind not in OBSERVERS:
+            raise ValueError(f"observer must be one of {list(OBSERVERS)}, got {kind!r}")
+        p.put("observer", "enabled", OBSERVERS[kind], "observer")
+    if "observer_thrust" in data:
+        p.put("observer", "thrust_source", data["observer_thrust"], "observer_thrust")
+        p.put(
+            "allocator",
+            "publish_allocated",
+            data["observer_thrust"] == "allocated",
+            "observer_thrust",
+        )
+    if "control_law" in data:
+        p.put("controller", "law", data["control_law"], "control_law")
+
+    for section in PREFIX_SECTIONS:
+        for key, value in _section(data, section, tuple(data.get(section) or ())).items():
+            name = f"{section}.{key}"
+            if name == "allocation.thrust_limits_N":
+                continue
+            nodes = [n for n, c in CONTRACTS.items() if any(s.name == name for s in c.specs)]
+            if not nodes:
+                known = sorted(
+                    s.name.split(".", 1)[1]
+                    for c in CONTRACTS.values()
+                    for s in c.specs
+                    if s.name.startswith(section + ".")
+                )
+                raise ValueError(f"{name}: unknown key; allowed: {known}")
+            for node in nodes:
+                p.put(node, name, value, name)
+    for node, contract in CONTRACTS.items():
+        passed = data.get(node)
+        if isinstance(passed, Mapping):
+            for name, value in passed.items():
+                if not any(s.name == name for s in contract.specs):
+                    raise ValueError(
+                        f"{node}.{name}: unknown {node} parameter; "
+                        f"allowed: {sorted(s.name for s in contract.specs)}"
+                    )
+                p.put(node, str(name), value, f"{node}.{name}")
+    return p.values
 
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
-    """A validated DP case: timing, initial state, setpoint and the configs of the four cores."""
+    """A validated DP case: every node's parameter values and the settings they build."""
 
     name: str
-    rate_hz: float
-    duration_s: float
-    eta0: FloatArray
-    nu0: FloatArray
-    eta_d: FloatArray
-    plant: PlantConfig
-    observer: ObserverConfig | None  # None: `observer: none`, the controller gets d_hat = 0
-    controller: BacksteppingConfig
-    allocation: AllocationConfig
+    params: dict[str, dict[str, Any]]  # complete per-node values (defaults filled in)
+    plant: PlantSettings
+    observer: ObserverSettings
+    controller: ControllerSettings
+    allocator: AllocatorSettings
     description: str = ""
-    observer_thrust: str = "applied"  # eq (24) applied B tau_p | allocated B u | eq (8) commanded
-    fuzzy: FuzzyConfig | None = None
-    reference: ReferenceModelConfig | None = None
 
     @property
-    def controller_config(self) -> ControllerConfig:
-        return ControllerConfig(self.controller, self.fuzzy, self.reference)
+    def rate_hz(self) -> float:
+        return self.plant.rate_hz
 
-    def feasibility(self) -> list[tuple[str, AllocationConfig, Feasibility]]:
-        """Can the thrusters hold the steady disturbance, B u = -d, within the allocator's
-        limits and within the physical ones the plant enforces (they may differ)?"""
-        physical = AllocationConfig(self.plant.thrusters)
-        return [
-            (label, cfg, feasibility(cfg, -self.plant.d))
-            for label, cfg in (
-                ("allocation limits", self.allocation),
-                ("physical limits", physical),
-            )
-        ]
+    @property
+    def duration_s(self) -> float:
+        return self.plant.duration_s
 
     @property
     def dt(self) -> float:
@@ -114,130 +277,82 @@ class Scenario:
     def steps(self) -> int:
         return round(self.duration_s * self.rate_hz)
 
+    @property
+    def eta0(self) -> FloatArray:
+        return self.plant.eta0
+
+    @property
+    def nu0(self) -> FloatArray:
+        return self.plant.nu0
+
+    @property
+    def eta_d(self) -> FloatArray:
+        """The setpoint; without one the controller holds the first pose (the initial one)."""
+        sp = self.controller.initial_setpoint
+        return self.plant.eta0 if sp is None else sp
+
+    @property
+    def observer_thrust(self) -> str:
+        return self.observer.thrust_source
+
+    def feasibility(self) -> list[tuple[str, AllocationConfig, Feasibility]]:
+        """Can the thrusters hold the steady disturbance, B u = -d, within the allocator's
+        limits and within the physical ones the plant enforces (they may differ)?"""
+        physical = AllocationConfig(self.plant.config.thrusters)
+        steady = self.plant.config.environment.steady()
+        return [
+            (label, cfg, feasibility(cfg, -steady))
+            for label, cfg in (
+                ("allocation limits", self.allocator.config),
+                ("physical limits", physical),
+            )
+        ]
+
+    def graph_parameters(
+        self, mode: str, overrides: Mapping[str, Mapping[str, Any]] | None = None
+    ) -> dict[str, dict[str, Any]]:
+        """Every node's parameters for running this case through the graph in `mode`."""
+        params = {node: dict(values) for node, values in self.params.items()}
+        params["plant"]["mode"] = PLANT.spec("mode").coerce(mode, "mode")
+        for node, values in (overrides or {}).items():
+            params[node].update(values)
+        return params
+
+    def with_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> Scenario:
+        """The same case with some node parameters changed (validated like the file's)."""
+        params = {
+            node: {**values, **overrides.get(node, {})} for node, values in self.params.items()
+        }
+        return scenario_from_params(self.name, params, self.description)
+
     def with_timing(
         self, duration_s: float | None = None, rate_hz: float | None = None
     ) -> Scenario:
-        return replace(
-            self,
-            duration_s=self.duration_s
-            if duration_s is None
-            else positive("duration_s", duration_s),
-            rate_hz=self.rate_hz if rate_hz is None else positive("rate_hz", rate_hz),
-        )
+        timing = {
+            k: v for k, v in (("duration_s", duration_s), ("rate_hz", rate_hz)) if v is not None
+        }
+        return self.with_params({"plant": timing})
 
 
-def _thrusters(
-    items: Any, allocation_limits: Any
-) -> tuple[tuple[Thruster, ...], tuple[Thruster, ...]]:
-    """(physical thrusters for the plant, the same geometry with the allocator's limits)."""
-    if items is None:
-        physical = CS2_THRUSTERS
-    else:
-        if not isinstance(items, list) or not items:
-            raise ValueError("thrusters: expected a non-empty list of {name, x, y, axis}")
-        physical_list = []
-        for i, item in enumerate(items):
-            if not isinstance(item, Mapping):
-                raise ValueError(f"thrusters[{i}]: expected a mapping, got {item!r}")
-            unknown = set(item) - _THRUSTER_KEYS
-            if unknown:
-                raise ValueError(f"thrusters[{i}]: unknown keys {sorted(unknown)}")
-            missing = {"name", "x", "y", "axis"} - set(item)
-            if missing:
-                raise ValueError(f"thrusters[{i}]: missing keys {sorted(missing)}")
-            physical_list.append(
-                Thruster(
-                    str(item["name"]),
-                    float(item["x"]),
-                    float(item["y"]),
-                    str(item["axis"]),
-                    float(item.get("max_thrust_N", math.inf)),
-                )
-            )
-        physical = tuple(physical_list)
-    if allocation_limits is None:
-        return physical, physical
-    limits = vector("allocation.thrust_limits_N", allocation_limits, len(physical), finite=False)
-    return physical, tuple(
-        replace(t, max_thrust_N=float(lim)) for t, lim in zip(physical, limits, strict=True)
-    )
-
-
-def _pose(
-    section: Mapping[str, Any], where: str, default: tuple[float, float, float]
-) -> FloatArray:
-    x = float(section.get("x", default[0]))
-    y = float(section.get("y", default[1]))
-    psi = math.radians(float(section.get("psi_deg", math.degrees(default[2]))))
-    return vector(where, [x, y, psi], 3)
+def scenario_from_params(
+    name: str, params: Mapping[str, Mapping[str, Any]], description: str = ""
+) -> Scenario:
+    """Build every node's settings from (partial) parameter values, as the nodes do."""
+    unknown = set(params) - set(CONTRACTS)
+    if unknown:
+        raise ValueError(f"parameters for unknown nodes {sorted(unknown)}")
+    values = {node: c.values(params.get(node)) for node, c in CONTRACTS.items()}
+    settings = {node: c.validated(values[node]) for node, c in CONTRACTS.items()}
+    if not settings["plant"].duration_s > 0.0:
+        raise ValueError("duration_s: a scenario needs a run length > 0 [s]")
+    return Scenario(name=name, params=values, description=description, **settings)
 
 
 def scenario_from_dict(data: Mapping[str, Any], name: str = "scenario") -> Scenario:
     """Build and validate a Scenario; errors name the offending key."""
-    if not isinstance(data, Mapping):
-        raise ValueError(f"scenario must be a mapping, got {type(data).__name__}")
-    _check_keys(data, _SCHEMA, "")
-    vessel = data.get("vessel", {})
-    nominal = VesselModel(
-        np.asarray(vessel.get("M", CS2_M_DIAG), float),
-        np.asarray(vessel.get("D", CS2_D_DIAG), float),
-    )
-    plant_section = data.get("plant", {})
-    true_model = VesselModel(
-        np.asarray(plant_section.get("M", nominal.M), float),
-        np.asarray(plant_section.get("D", nominal.D), float),
-    )
-    allocation_section = data.get("allocation", {})
-    physical, allocated = _thrusters(
-        data.get("thrusters"), allocation_section.get("thrust_limits_N")
-    )
-    plant = PlantConfig(
-        model=true_model,
-        thrusters=physical,
-        d=vector("disturbance.d", data.get("disturbance", {}).get("d", [0.0, 0.0, 0.0]), 3),
-        substeps=int(plant_section.get("substeps", 4)),
-    )
-    gains = data.get("gains", {})
-    observer_kind = one_of("observer", str(data.get("observer", "nonlinear")), OBSERVERS)
-    observer = (
-        ObserverConfig(np.asarray(gains.get("K0", [5.0, 5.0, 5.0]), float), nominal)
-        if observer_kind == "nonlinear"
-        else None
-    )
-    controller = BacksteppingConfig(
-        np.asarray(gains.get("K1", [2.0, 2.0, 2.0]), float),
-        np.asarray(gains.get("K2", [7.0, 7.0, 7.0]), float),
-        nominal,
-    )
-    allocation = AllocationConfig(
-        allocated,
-        str(allocation_section.get("method", "clip")),
-        tuple(vector("allocation.weights", allocation_section.get("weights", [1, 1, 1]), 3)),
-    )
-    fuzzy_section = dict(data.get("fuzzy", {}))
-    fuzzy_on = bool(fuzzy_section.pop("enabled", False))
-    fuzzy = FuzzyConfig(**fuzzy_section) if fuzzy_on else None
-    ref_section = dict(data.get("reference_model", {}))
-    reference_on = bool(ref_section.pop("enabled", False))
-    reference = ReferenceModelConfig(**ref_section) if reference_on else None
-    initial = data.get("initial", {})
-    return Scenario(
-        name=str(data.get("name", name)),
-        description=str(data.get("description", "")),
-        rate_hz=positive("rate_hz", data.get("rate_hz", 100.0)),
-        duration_s=positive("duration_s", data.get("duration_s", 40.0)),
-        eta0=_pose(initial, "initial", (0.0, 0.0, 0.0)),
-        nu0=vector("initial.nu", initial.get("nu", [0.0, 0.0, 0.0]), 3),
-        eta_d=_pose(data.get("setpoint", {}), "setpoint", (0.0, 0.0, 0.0)),
-        plant=plant,
-        observer=observer,
-        controller=controller,
-        allocation=allocation,
-        observer_thrust=one_of(
-            "observer_thrust", str(data.get("observer_thrust", "applied")), THRUST_SOURCES
-        ),
-        fuzzy=fuzzy,
-        reference=reference,
+    params = scenario_parameters(data)
+    return scenario_from_params(
+        str(data.get("name", name)), params, str(data.get("description", ""))
     )
 
 

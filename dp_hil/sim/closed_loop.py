@@ -1,13 +1,13 @@
 """The reference closed loop: the four cores wired in one process, no ROS.
 
 Per sample k, in the order the node graph does it:
-  observer   d_hat_k = estimate(q_k, nu_k)                       (eq 7)
+  observer   d_hat_k from nu_k and the thrust over [t_k-1, t_k]   (eq 7-8 / 24, `driver.track`)
   controller tau_k = controller_step(eta_k, nu_k, d_hat_k, eta_d)  (eq 12-15, 27; reference)
   allocator  u_k = allocate(tau_k)                                (B^-1, limits)
   plant      u_applied = sat(u_k), tau_applied = B u_applied       (eq 22, 4), integrate to k+1
-  observer   q_k+1 = propagate(q_k, nu_k, nu_k+1, tau)              (tau applied: eq 24;
-                                                                   commanded tau_k: eq 8)
-The graph in lockstep mode must reproduce this sample for sample.
+The observer's thrust input is the applied B tau_p (eq 24), the allocated B u, or the commanded
+tau_k (eq 8), by `observer_thrust`. The graph in lockstep mode must reproduce this sample for
+sample; every core config comes from the scenario's node settings, as in the nodes.
 """
 
 from __future__ import annotations
@@ -15,10 +15,11 @@ from __future__ import annotations
 import numpy as np
 
 from dp_allocation.allocation import allocate
+from dp_common.arrays import FloatArray
 from dp_control.controller import ControllerState, adaptive_peak, controller_step
 from dp_hil.scenario.scenario import Scenario
 from dp_hil.sim.trajectory import Trajectory
-from dp_observer import observer
+from dp_observer.driver import ObserverTrack, track
 from dp_plant.plant import initial_state, plant_step
 
 
@@ -27,11 +28,13 @@ def simulate(scn: Scenario) -> Trajectory:
     return simulate_with_adaptation(scn)[0]
 
 
-def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, np.ndarray]:
+def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, FloatArray]:
     """simulate(), plus the adaptive states per sample: (max |omega_hat|, max |eps_hat|) after
     each controller step, shape (N, 2); zeros without the fuzzy compensator."""
     n_steps, dt = scn.steps, scn.dt
-    n_thr = len(scn.plant.thrusters)
+    plant_cfg, obs_cfg = scn.plant.config, scn.observer.config
+    alloc_cfg, ctl_cfg = scn.allocator.config, scn.controller.config
+    n_thr = len(plant_cfg.thrusters)
     t = np.arange(n_steps + 1, dtype=float) * dt
     eta = np.zeros((n_steps + 1, 3))
     nu = np.zeros((n_steps + 1, 3))
@@ -42,15 +45,14 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, np.ndarray]:
     tau_applied = np.zeros((n_steps, 3))
     d_true = np.zeros((n_steps, 3))
 
-    state = initial_state(scn.eta0, scn.nu0)
-    obs = scn.observer
-    q = observer.initial_state(obs, state.nu) if obs is not None else None
-    ctl_cfg, ctl = scn.controller_config, ControllerState()
+    state = initial_state(plant_cfg, scn.eta0, scn.nu0)
+    obs: ObserverTrack | None = None
+    thrust: FloatArray | None = None  # what the observer is fed for the last period
+    ctl = ControllerState()
     adaptive = np.zeros((n_steps, 2))
     for k in range(n_steps + 1):
         eta[k], nu[k] = state.eta, state.nu
-        if obs is not None and q is not None:
-            d_hat[k] = observer.estimate(obs, q, state.nu)
+        d_hat[k], obs = track(obs_cfg, obs, state.nu, thrust, dt)
         if k == n_steps:
             break
         out, ctl = controller_step(
@@ -58,17 +60,15 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, np.ndarray]:
         )
         adaptive[k] = adaptive_peak(ctl)
         tau_cmd[k] = out.tau
-        u_cmd[k] = allocate(scn.allocation, tau_cmd[k]).u
-        step = plant_step(scn.plant, state, u_cmd[k], float(t[k]), dt)
+        u_cmd[k] = allocate(alloc_cfg, tau_cmd[k]).u
+        step = plant_step(plant_cfg, state, u_cmd[k], float(t[k]), dt)
         u_applied[k], tau_applied[k], d_true[k] = step.u_applied, step.tau_applied, step.d
-        if obs is not None and q is not None:
-            if scn.observer_thrust == "applied":
-                thrust = step.tau_applied
-            elif scn.observer_thrust == "allocated":
-                thrust = scn.allocation.B @ u_cmd[k]
-            else:
-                thrust = tau_cmd[k]
-            q = observer.propagate(obs, q, state.nu, step.state.nu, thrust, dt)
+        if scn.observer_thrust == "applied":
+            thrust = step.tau_applied
+        elif scn.observer_thrust == "allocated":
+            thrust = alloc_cfg.B @ u_cmd[k]
+        else:
+            thrust = tau_cmd[k]
         state = step.state
     traj = Trajectory(
         t,
@@ -80,6 +80,6 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, np.ndarray]:
         u_applied,
         tau_applied,
         d_true,
-        scn.plant.thruster_names,
+        plant_cfg.thruster_names,
     )
     return traj, adaptive

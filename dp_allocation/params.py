@@ -1,0 +1,64 @@
+"""The allocator node's parameter contract and the builder of its core config (ROS-free).
+
+Thruster geometry as the control side models it, with the limits the allocator plans with
+(these may differ from the physical limits the plant enforces).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from dp_allocation.allocation import METHODS, AllocationConfig
+from dp_common.params import (
+    NodeContract,
+    ParamSpec,
+    default_of,
+    flat,
+    thruster_specs,
+    thrusters_from,
+)
+from dp_common.validation import vector
+
+
+@dataclass(frozen=True)
+class AllocatorSettings:
+    config: AllocationConfig
+    publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
+
+
+def build(v: Mapping[str, Any]) -> AllocatorSettings:
+    cfg = AllocationConfig(
+        thrusters_from(v),
+        str(v["allocation.method"]),
+        tuple(vector("allocation.weights", v["allocation.weights"], 3)),
+    )
+    return AllocatorSettings(cfg, bool(v["publish_allocated"]))
+
+
+ALLOCATOR = NodeContract(
+    "allocator",
+    (
+        *thruster_specs("allocation limit (may differ from the physical one)"),
+        ParamSpec(
+            "allocation.weights",
+            flat(default_of(AllocationConfig, "weights")),
+            "qp priorities on X, Y, N (e.g. [1, 1, 10]: heading first)",
+            read_only=False,
+        ),
+        ParamSpec(
+            "allocation.method",
+            default_of(AllocationConfig, "method"),
+            "clip (eq 22 per thruster), scale (keep direction) or qp (box least squares)",
+            read_only=False,
+            choices=METHODS,
+        ),
+        ParamSpec(
+            "publish_allocated",
+            False,
+            "publish B u on thrust/allocated (for an observer with thrust_source 'allocated')",
+        ),
+    ),
+    build,
+)

@@ -1,0 +1,140 @@
+"""The controller node's parameter contract and the builder of its core config (ROS-free).
+
+The control law is chosen by `law` from LAWS (backstepping today); each law builds itself from
+its own parameters. The fuzzy compensator and the reference model are optional parts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dp_common.arrays import FloatArray
+from dp_common.params import (
+    NodeContract,
+    ParamSpec,
+    default_of,
+    diagonal,
+    flat,
+    vessel_model,
+    vessel_specs,
+)
+from dp_common.validation import vector
+from dp_control.backstepping import BacksteppingConfig
+from dp_control.controller import ControlLaw, ControllerConfig
+from dp_control.fuzzy import FuzzyConfig
+from dp_control.reference_model import ReferenceModelConfig
+
+
+def _backstepping(v: Mapping[str, Any]) -> ControlLaw:
+    return BacksteppingConfig(
+        np.asarray(v["gains.K1"], float), np.asarray(v["gains.K2"], float), vessel_model(v)
+    )
+
+
+# law name -> builder from the controller's parameter values
+LAWS: dict[str, Callable[[Mapping[str, Any]], ControlLaw]] = {"backstepping": _backstepping}
+_FUZZY_SCALARS = ("gamma_omega", "K3", "gamma_eps", "K4", "width")
+_FUZZY_ARRAYS = ("centers", "scale")
+_REFERENCE_ARRAYS = ("omega", "zeta", "v_max", "a_max")
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerSettings:
+    config: ControllerConfig
+    initial_setpoint: FloatArray | None  # None: hold the first measured pose
+
+
+def build(v: Mapping[str, Any]) -> ControllerSettings:
+    sp = np.asarray(v["initial_setpoint"], float)
+    setpoint = None if np.all(np.isnan(sp)) else vector("initial_setpoint", sp, 3)
+    fuzzy = (
+        FuzzyConfig(
+            gamma_omega=v["fuzzy.gamma_omega"],
+            K3=v["fuzzy.K3"],
+            gamma_eps=v["fuzzy.gamma_eps"],
+            K4=v["fuzzy.K4"],
+            width=v["fuzzy.width"],
+            centers=np.asarray(v["fuzzy.centers"], float),
+            scale=np.asarray(v["fuzzy.scale"], float),
+        )
+        if v["fuzzy.enabled"]
+        else None
+    )
+    reference = (
+        ReferenceModelConfig(
+            **{k: np.asarray(v[f"reference_model.{k}"], float) for k in _REFERENCE_ARRAYS}
+        )
+        if v["reference_model.enabled"]
+        else None
+    )
+    law = LAWS[str(v["law"])](v)
+    return ControllerSettings(ControllerConfig(law, fuzzy, reference), setpoint)
+
+
+_FUZZY_DOC = {
+    "gamma_omega": "weight law gain, eq (26)",
+    "K3": "weight leakage, eq (26)",
+    "gamma_eps": "eps law gain, eq (28)",
+    "K4": "eps leakage, eq (28)",
+    "width": "Gaussian width on the scaled axis",
+    "centers": "Gaussian centres on the scaled z2 axis",
+    "scale": "z2 scale per axis [m/s, m/s, rad/s]",
+}
+_REFERENCE_DOC = {
+    "omega": "natural frequency per DOF [rad/s]",
+    "zeta": "damping per DOF",
+    "v_max": "reference speed limit [m/s, m/s, rad/s]",
+    "a_max": "reference acceleration limit [m/s^2, m/s^2, rad/s^2]",
+}
+
+CONTROLLER = NodeContract(
+    "controller",
+    (
+        *vessel_specs("modelled"),
+        ParamSpec("law", "backstepping", "control law", choices=tuple(LAWS)),
+        ParamSpec(
+            "gains.K1",
+            diagonal(default_of(BacksteppingConfig, "K1")),
+            "K1 of eq (13), diagonal",
+            read_only=False,
+        ),
+        ParamSpec(
+            "gains.K2",
+            diagonal(default_of(BacksteppingConfig, "K2")),
+            "K2 of eq (15)",
+            read_only=False,
+        ),
+        ParamSpec(
+            "initial_setpoint",
+            [math.nan] * 3,
+            "eta_d [x, y, psi] until a setpoint message arrives; NaN = hold first pose",
+        ),
+        ParamSpec("fuzzy.enabled", False, "eq (25)-(28) saturation compensation on/off"),
+        *(
+            ParamSpec(
+                f"fuzzy.{k}",
+                float(default_of(FuzzyConfig, k)),
+                _FUZZY_DOC[k],
+                read_only=k == "width",
+            )
+            for k in _FUZZY_SCALARS
+        ),
+        *(
+            ParamSpec(f"fuzzy.{k}", flat(default_of(FuzzyConfig, k)), _FUZZY_DOC[k])
+            for k in _FUZZY_ARRAYS
+        ),
+        ParamSpec("reference_model.enabled", False, "third-order setpoint filter on/off"),
+        *(
+            ParamSpec(
+                f"reference_model.{k}", flat(default_of(ReferenceModelConfig, k)), _REFERENCE_DOC[k]
+            )
+            for k in _REFERENCE_ARRAYS
+        ),
+    ),
+    build,
+)

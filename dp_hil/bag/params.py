@@ -1,0 +1,53 @@
+"""The recorder node's parameter contract (ROS-free)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from dp_common.params import NodeContract, ParamSpec
+from dp_common.validation import positive
+
+
+@dataclass(frozen=True)
+class RecorderSettings:
+    output: str
+    topics: tuple[str, ...]  # empty: every topic of the namespace, plus /clock, /diagnostics
+    flush_period_s: float
+    run_info: str  # YAML describing the run, stored in the bag (MCAP metadata "dp_hil")
+
+
+def build(v: Mapping[str, Any]) -> RecorderSettings:
+    if not str(v["output"]):
+        raise ValueError("output must name the bag directory to write")
+    return RecorderSettings(
+        output=str(v["output"]),
+        topics=tuple(str(t) for t in v["topics"] if str(t)),
+        flush_period_s=positive("flush_period_s", v["flush_period_s"]),
+        run_info=str(v["run_info"]),
+    )
+
+
+RECORDER = NodeContract(
+    "recorder",
+    (
+        ParamSpec("output", "", "bag directory to create (rosbag2 layout: metadata.yaml + .mcap)"),
+        ParamSpec(
+            "topics",
+            [""],
+            "topics to record; [''] = the namespace + /clock, /diagnostics. Activation waits "
+            "until every listed topic is subscribed",
+        ),
+        ParamSpec(
+            "flush_period_s",
+            0.5,
+            "close the MCAP chunk and flush at least this often [s]",
+            True,
+            0.01,
+            60.0,
+        ),
+        ParamSpec("run_info", "", "YAML description of the run, stored in the bag"),
+    ),
+    build,
+)

@@ -1,0 +1,29 @@
+"""ROS parameter files (`--params-file`): per-node parameter values as rcl reads them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+
+
+class _NoAliasDumper(yaml.SafeDumper):
+    """rcl's params-file parser refuses YAML aliases, which shared lists would produce."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def params_yaml(data: dict[str, Any]) -> str:
+    return yaml.dump(data, Dumper=_NoAliasDumper, sort_keys=False, default_flow_style=None)
+
+
+def params_file_data(
+    params_by_node: dict[str, dict[str, Any]], namespace: str = "/**", use_sim_time: bool = False
+) -> dict[str, Any]:
+    """`--params-file` content: one `<namespace>/<node>: ros__parameters:` section per node."""
+    ns = namespace.rstrip("/")
+    return {
+        f"{ns}/{node}": {"ros__parameters": {**values, "use_sim_time": use_sim_time}}
+        for node, values in params_by_node.items()
+    }
