@@ -189,5 +189,11 @@ def test_shipped_params_file_is_the_paper_scenario(tmp_path: Path) -> None:
     )
     shipped = yaml.safe_load((ROOT / "config" / "dp_hil.params.yaml").read_text())
     assert shipped == yaml.safe_load(out.read_text())
-    expected = params_file_data(load_scenario(PAPER).graph_parameters("realtime"), "/**")
+    paper = load_scenario(PAPER)
+    expected = params_file_data(paper.changed_parameters("realtime"), "/**")
     assert shipped == expected
+    # only what differs from the nodes' own defaults; with them, every value of the scenario
+    for node, values in paper.graph_parameters("realtime").items():
+        written = shipped[f"/**/{node}"]["ros__parameters"]
+        rebuilt = CONTRACTS[node].values({k: v for k, v in written.items() if k != "use_sim_time"})
+        assert _same(rebuilt, values), node

@@ -318,6 +318,15 @@ class Scenario:
             params[node].update(values)
         return params
 
+    def changed_parameters(self, mode: str) -> dict[str, dict[str, Any]]:
+        """graph_parameters(mode) without the values that equal the contract's default: what
+        a params file must say (a node declares its defaults itself)."""
+        changed = {}
+        for node, values in self.graph_parameters(mode).items():
+            defaults = CONTRACTS[node].defaults()
+            changed[node] = {k: v for k, v in values.items() if not _equal(v, defaults[k])}
+        return changed
+
     def with_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> Scenario:
         """The same case with some node parameters changed (validated like the file's)."""
         params = {
@@ -332,6 +341,15 @@ class Scenario:
             k: v for k, v in (("duration_s", duration_s), ("rate_hz", rate_hz)) if v is not None
         }
         return self.with_params({"plant": timing})
+
+
+def _equal(a: Any, b: Any) -> bool:
+    """Parameter values equal, NaN equal to NaN (an unset setpoint)."""
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return all(_equal(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return bool(a == b) and type(a) is type(b)
 
 
 def scenario_from_params(
