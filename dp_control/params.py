@@ -67,7 +67,8 @@ def build(v: Mapping[str, Any]) -> ControllerSettings:
     )
     reference = (
         ReferenceModelConfig(
-            **{k: np.asarray(v[f"reference_model.{k}"], float) for k in _REFERENCE_ARRAYS}
+            **{k: np.asarray(v[f"reference_model.{k}"], float) for k in _REFERENCE_ARRAYS},
+            max_step_s=v["reference_model.max_step_s"],
         )
         if v["reference_model.enabled"]
         else None
@@ -134,6 +135,11 @@ CONTROLLER = NodeContract(
                 f"reference_model.{k}", flat(default_of(ReferenceModelConfig, k)), _REFERENCE_DOC[k]
             )
             for k in _REFERENCE_ARRAYS
+        ),
+        ParamSpec(
+            "reference_model.max_step_s",
+            default_of(ReferenceModelConfig, "max_step_s"),
+            "longest Euler sub-step of the reference filter [s]",
         ),
     ),
     build,

@@ -3,9 +3,9 @@
 eta_d''' + (2 zeta + 1) omega eta_d'' + (2 zeta + 1) omega^2 eta_d' + omega^3 eta_d = omega^3 r,
 per DOF, with the velocity and acceleration of the reference clamped to v_max, a_max, so the
 reference moves at a pace the thrusters can follow. The heading error r - eta_d is wrapped.
-Integrated with explicit Euler sub-steps of at most MAX_STEP_S = 10 ms (the filter poles are at
-omega <= a few rad/s, far inside Euler's stability region), so the reference path does not
-depend on the node's sample time.
+Integrated with explicit Euler sub-steps of at most max_step_s (default 10 ms; the filter poles
+are at omega <= a few rad/s, far inside Euler's stability region), so the reference path does
+not depend on the node's sample time.
 """
 
 from __future__ import annotations
@@ -20,8 +20,6 @@ from dp_common.arrays import FloatArray
 from dp_common.frames import wrap_angle
 from dp_common.validation import vector
 
-MAX_STEP_S = 0.01
-
 
 @dataclass(frozen=True, eq=False)
 class ReferenceModelConfig:
@@ -31,8 +29,13 @@ class ReferenceModelConfig:
     zeta: FloatArray = field(default_factory=lambda: np.array([1.0, 1.0, 1.0]))
     v_max: FloatArray = field(default_factory=lambda: np.array([0.2, 0.2, math.radians(10)]))
     a_max: FloatArray = field(default_factory=lambda: np.array([0.05, 0.05, math.radians(5)]))
+    max_step_s: float = 0.01  # longest Euler sub-step [s]; at most 1 s (1 / omega ~ 3 s)
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.max_step_s, int | float) and 0.0 < self.max_step_s <= 1.0):
+            raise ValueError(
+                f"reference_model.max_step_s must be in (0, 1] s, got {self.max_step_s!r}"
+            )
         for name in ("omega", "zeta", "v_max", "a_max"):
             v = vector(f"reference_model.{name}", getattr(self, name), 3)
             if not np.all(v > 0.0):
@@ -61,7 +64,7 @@ def reference_step(
     r = np.asarray(target, float)
     x, v, a = state.eta_d.copy(), state.eta_d_dot.copy(), state.eta_d_ddot.copy()
     w, k = cfg.omega, 2.0 * cfg.zeta + 1.0
-    n = max(1, math.ceil(dt / MAX_STEP_S - 1e-9))
+    n = max(1, math.ceil(dt / cfg.max_step_s - 1e-9))
     h = dt / n
     for _ in range(n):
         err = r - x

@@ -42,6 +42,21 @@ def test_reference_sample_time_does_not_change_the_path() -> None:
     np.testing.assert_allclose(coarse.eta_d, fine.eta_d, atol=1e-9)
 
 
+def test_reference_sub_step_sets_the_euler_error_and_is_validated() -> None:
+    # explicit Euler: halving the sub-step halves the error against a much finer path
+    def path(step: float) -> np.ndarray:
+        cfg, state = ReferenceModelConfig(max_step_s=step), initial_reference([0, 0, 0])
+        for _ in range(20):
+            state = reference_step(cfg, state, [1.0, -2.0, 0.5], 0.5)
+        return state.eta_d
+
+    exact = path(0.0005)
+    coarse, fine = (np.abs(path(h) - exact).max() for h in (0.02, 0.01))
+    assert 1.6 < coarse / fine < 2.4
+    with pytest.raises(ValueError, match=r"reference_model.max_step_s must be in \(0, 1\] s"):
+        ReferenceModelConfig(max_step_s=0.0)
+
+
 def test_fuzzy_basis_is_bounded_and_peaks_at_the_centres() -> None:
     cfg = FuzzyConfig()
     xi = basis(cfg, [0.0, 0.25, -0.5])
