@@ -14,7 +14,7 @@ Values are ROS parameter types: bool, int, float, str, and flat lists of float o
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, Generic, TypeVar
 
@@ -187,17 +187,6 @@ def thruster_specs(limit_meaning: str) -> tuple[ParamSpec, ...]:
             f"|T| limit [N]: {limit_meaning}",
         ),
     )
-
-
-def thruster_params(thrusters: Sequence[Thruster]) -> dict[str, Any]:
-    """The thruster_specs values of a thruster set."""
-    return {
-        "thrusters.names": [t.name for t in thrusters],
-        "thrusters.x": [float(t.x) for t in thrusters],
-        "thrusters.y": [float(t.y) for t in thrusters],
-        "thrusters.axis": [t.axis for t in thrusters],
-        "thrusters.max_thrust_N": [float(t.max_thrust_N) for t in thrusters],
-    }
 
 
 def thrusters_from(v: Mapping[str, Any]) -> tuple[Thruster, ...]:

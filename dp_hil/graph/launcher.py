@@ -22,7 +22,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
-from types import FrameType
 from typing import Any, TextIO
 
 import numpy as np
@@ -40,7 +39,7 @@ from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import metadata_counts
 from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, ManagedGraph
 from dp_hil.ros.conversions import eta_from_pose, pose_msg
-from dp_hil.ros.node import RT_PRIORITY_ENV
+from dp_hil.ros.node import RT_PRIORITY_ENV, StopFlag
 from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.ros.topics import (
     DIAGNOSTICS,
@@ -252,24 +251,6 @@ def default_out_dir(scn: Scenario, mode: str) -> Path:
     return Path("runs") / f"{scn.name}-{mode}-{datetime.now():%Y%m%d-%H%M%S}"
 
 
-class _StopFlag:
-    def __init__(self) -> None:
-        self.requested = False
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> _StopFlag:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._previous[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        self.requested = True
-
-    def __exit__(self, *exc: object) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-
-
 def run_graph(
     scn: Scenario,
     mode: str = "lockstep",
@@ -321,7 +302,7 @@ def run_graph(
     monitor: RunMonitor | None = None
     executor = SingleThreadedExecutor(context=context)
     try:
-        with _StopFlag() as stop:
+        with StopFlag() as stop:
             monitor = RunMonitor(scn, params, ns, context)
             executor.add_node(monitor)
             # the recorder is not in the loop: normal priority, so it never competes with it

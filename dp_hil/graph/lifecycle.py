@@ -10,12 +10,10 @@ services would reach the first graph's nodes).
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
-from types import FrameType
 from typing import Any
 
 import rclpy
@@ -23,7 +21,8 @@ from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
+
+from dp_hil.ros.node import init_process
 
 TRANSITIONS = {
     "configure": Transition.TRANSITION_CONFIGURE,
@@ -32,7 +31,7 @@ TRANSITIONS = {
     "cleanup": Transition.TRANSITION_CLEANUP,
     "shutdown": Transition.TRANSITION_INACTIVE_SHUTDOWN,
 }
-INACTIVE, ACTIVE = State.PRIMARY_STATE_INACTIVE, State.PRIMARY_STATE_ACTIVE
+INACTIVE = State.PRIMARY_STATE_INACTIVE
 RETRY_S = 0.1
 # the order of activation: the control side first, the recorder, the plant (the clock) last
 ACTIVATION_ORDER = ("observer", "controller", "allocator", "recorder", "plant")
@@ -144,16 +143,7 @@ def manager_main(args: Sequence[str] | None = None) -> int:
     Parameters: node_names (default observer, controller, allocator, plant; add recorder to
     record), timeout_s. On SIGINT/SIGTERM it deactivates the plant (thrusters to zero) first.
     """
-    rclpy.init(
-        args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO
-    )
-    stop = {"requested": False}
-
-    def request_stop(signum: int, frame: FrameType | None) -> None:
-        stop["requested"] = True
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    stop = init_process(args)
     node = Node("lifecycle_manager")
     names = node.declare_parameter(
         "node_names", ["observer", "controller", "allocator", "plant"]
@@ -164,7 +154,7 @@ def manager_main(args: Sequence[str] | None = None) -> int:
 
     def spin() -> None:
         executor.spin_once(timeout_sec=0.02)
-        if stop["requested"]:
+        if stop.requested:
             raise LifecycleError("interrupted")
 
     log = node.get_logger()
@@ -177,7 +167,7 @@ def manager_main(args: Sequence[str] | None = None) -> int:
         graph.configure_all(deadline)
         graph.activate_all(deadline)
         log.info(f"graph active: {', '.join(graph.names)}")
-        while not stop["requested"]:
+        while not stop.requested:
             executor.spin_once(timeout_sec=0.1)
     except LifecycleError as exc:
         if str(exc) != "interrupted":
@@ -186,7 +176,7 @@ def manager_main(args: Sequence[str] | None = None) -> int:
     finally:
         if "plant" in graph.names:
             try:  # safe state first: the thrusters go to zero
-                stop["requested"] = False
+                stop.requested = False
                 graph.transition("plant", "deactivate", time.monotonic() + 2.0)
             except LifecycleError:
                 pass

@@ -244,18 +244,38 @@ def apply_rt_priority(log: Callable[[str], None]) -> None:
         log(f"real-time scheduling not available ({exc}); running with normal priority")
 
 
-def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
+class StopFlag:
+    """SIGINT/SIGTERM set `requested` (instead of rclpy's handlers, which end busy nodes with
+    tracebacks); as a context manager it restores the previous handlers on exit."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: dict[int, Any] = {}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        self.requested = True
+
+    def __enter__(self) -> StopFlag:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
+def init_process(args: Sequence[str] | None) -> StopFlag:
+    """rclpy for a node process (its --ros-args), without rclpy's signal handlers."""
     rclpy.init(
         args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO
     )
-    stop = {"requested": False}
+    return StopFlag()
 
-    def request_stop(signum: int, frame: FrameType | None) -> None:
-        stop["requested"] = True
 
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
+    stop = init_process(args)
     try:
         node = factory()
     except (ValueError, TypeError, ParameterException) as exc:
@@ -270,7 +290,7 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        while not stop["requested"] and rclpy.ok():
+        while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         node.drain(executor)
     finally:
