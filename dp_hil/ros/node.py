@@ -228,20 +228,21 @@ class DpNode(LifecycleNode, Generic[T]):
         """Last words before the node is destroyed (e.g. a summary in the log)."""
 
 
-def apply_rt_priority(log: Callable[[str], None]) -> None:
+def apply_rt_priority() -> str:
     """SCHED_FIFO at $DP_HIL_RT_PRIORITY (set by `dp-hil run --mode realtime`), if allowed.
 
     The nodes are event-driven (they sleep in spin_once), so a real-time class only shortens
-    their wake-up latency; without the privilege the node runs normally and says so.
+    their wake-up latency; without the privilege the node runs normally. Returns the line to
+    log once the node exists ("" when no class was asked for).
     """
     value = os.environ.get(RT_PRIORITY_ENV, "")
     if not value or value == "0":
-        return
+        return ""
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(value)))
-        log(f"real-time scheduling: SCHED_FIFO priority {value}")
     except (OSError, ValueError) as exc:
-        log(f"real-time scheduling not available ({exc}); running with normal priority")
+        return f"real-time scheduling not available ({exc}); running with normal priority"
+    return f"real-time scheduling: SCHED_FIFO priority {value} (every thread of the process)"
 
 
 class StopFlag:
@@ -275,6 +276,9 @@ def init_process(args: Sequence[str] | None) -> StopFlag:
 
 def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
+    # before rclpy.init: the middleware's threads (receive, event, asynchronous publishing)
+    # inherit the class, so none of them waits behind the recorder or the launcher
+    rt_note = apply_rt_priority()
     stop = init_process(args)
     try:
         node = factory()
@@ -286,7 +290,8 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     # again and again in the control loop (collections of a big heap cost milliseconds).
     gc.collect()
     gc.freeze()
-    apply_rt_priority(node.log.info)
+    if rt_note:
+        node.log.info(rt_note)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
