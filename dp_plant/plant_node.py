@@ -57,8 +57,6 @@ STATS_WINDOW = 10_000
 class PlantNode(DpNode[PlantSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", PLANT, **kwargs)
-        self._cfg: PlantConfig = self.settings.config
-        self._state: PlantState = initial_state(self._cfg, self.settings.eta0, self.settings.nu0)
         self._reset_run()
         self.create_timer(0.1, self._supervise, clock=self.steady)
 
@@ -68,8 +66,8 @@ class PlantNode(DpNode[PlantSettings]):
         self._dt = self._period_ns * 1e-9
         self._last_k = round(s.duration_s * s.rate_hz) if s.duration_s > 0 else None
         self._lockstep = s.mode == "lockstep"
-        self._cfg = s.config
-        self._state = initial_state(self._cfg, s.eta0, s.nu0)
+        self._cfg: PlantConfig = s.config
+        self._state: PlantState = initial_state(self._cfg, s.eta0, s.nu0)
         self._k = 0
         self._epoch_ns = 0
         self._started = False
@@ -174,11 +172,12 @@ class PlantNode(DpNode[PlantSettings]):
             return  # lockstep: a duplicate or stale sample from transient-local history
         if self._command is not None or self._stopping:
             return
-        self._record_latency(k)
         self._command = u
         if self.active:
+            self._record_latency(k)
             self._apply_command()
-        # inactive: kept for the sample in progress, applied once the plant is activated
+        # inactive: kept for the sample in progress, applied once the plant is activated (its
+        # wait is the operator's, not the loop's: no latency figure)
 
     def _apply_command(self) -> None:
         assert self._command is not None

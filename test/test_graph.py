@@ -265,8 +265,10 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
             assert len(applied) == paused  # inactive: no stepping
             # reactivate: the loop resumes with the control side's commands
             graph.transition_until("plant", "activate", time.monotonic() + 10.0)
-            assert spin_until(executor, lambda: len(applied) >= paused + 5, 10.0)
+            assert spin_until(executor, lambda: len(applied) >= paused + 12, 10.0)
             assert np.abs(applied[-1][1]).max() > 0.0
+            resumed = np.array([a[0] for a in applied[paused + 1 :]])
+            assert np.median(np.diff(resumed)) == pytest.approx(period, rel=0.25)  # full rate
 
             # a second graph on the same domain and namespace is refused, this one runs on
             with pytest.raises(RunError, match="another dp_hil graph is running in namespace /lc"):
