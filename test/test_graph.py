@@ -228,14 +228,23 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
             node = Node("lifecycle_probe", namespace="/lc", context=ctx)
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)
-            applied: list[tuple[float, np.ndarray]] = []
+            # (arrival, stamp, [X, Y]) of thrust/applied; stamps of state/pose
+            applied: list[tuple[float, int, np.ndarray]] = []
+            poses: list[int] = []
+            volatile = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
             node.create_subscription(
                 message_class("geometry_msgs/msg/WrenchStamped"),
                 "thrust/applied",
                 lambda m: applied.append(
-                    (time.monotonic(), np.array([m.wrench.force.x, m.wrench.force.y]))
+                    (time.monotonic(), stamp_ns(m), np.array([m.wrench.force.x, m.wrench.force.y]))
                 ),
-                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+                volatile,
+            )
+            node.create_subscription(
+                message_class("geometry_msgs/msg/PoseStamped"),
+                POSE,
+                lambda m: poses.append(stamp_ns(m)),
+                volatile,
             )
             graph = ManagedGraph(node, list(NODE_MODULES), lambda: executor.spin_once(0.01))
 
@@ -249,16 +258,19 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
             graph.activate_all(time.monotonic() + 30.0)
             assert set(states().values()) == {State.PRIMARY_STATE_ACTIVE}
             assert spin_until(executor, lambda: len(applied) >= 10, 30.0)
-            assert np.abs(applied[-1][1]).max() > 1.0  # the paper's transient: tens of N
+            assert np.abs(applied[-1][2]).max() > 1.0  # the paper's transient: tens of N
 
             # deactivate the plant: the period in progress is completed with zero thrust
-            before = len(applied)
+            in_progress = poses[-1]  # the plant may be one sample further
             asked = time.monotonic()
             assert graph.transition("plant", "deactivate", asked + 10.0)
-            assert spin_until(executor, lambda: len(applied) > before, 5.0)
-            first_after = next(a for a in applied[before:] if a[0] >= asked)
-            np.testing.assert_array_equal(first_after[1], [0.0, 0.0])
-            assert first_after[0] - asked <= period + 0.02, first_after[0] - asked
+            assert spin_until(executor, lambda: any(not np.any(a[2]) for a in applied), 5.0), (
+                "no zero thrust after deactivate"
+            )
+            zero = next(a for a in applied if not np.any(a[2]))
+            assert zero[1] in (in_progress, in_progress + round(1e9 * period))  # within one period
+            assert all(np.abs(a[2]).max() > 0.0 for a in applied if a[1] < zero[1])
+            assert zero[0] - asked < 0.5, zero[0] - asked  # wall time: one period + delivery
             assert states()["plant"] == State.PRIMARY_STATE_INACTIVE
             paused = len(applied)
             spin_until(executor, lambda: False, 3 * period)
@@ -266,7 +278,7 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
             # reactivate: the loop resumes with the control side's commands
             graph.transition_until("plant", "activate", time.monotonic() + 10.0)
             assert spin_until(executor, lambda: len(applied) >= paused + 12, 10.0)
-            assert np.abs(applied[-1][1]).max() > 0.0
+            assert np.abs(applied[-1][2]).max() > 0.0
             resumed = np.array([a[0] for a in applied[paused + 1 :]])
             assert np.median(np.diff(resumed)) == pytest.approx(period, rel=0.25)  # full rate
 
