@@ -103,7 +103,7 @@ class PlantNode(DpNode[PlantSettings]):
         self._truth_pub = self.publisher(DISTURBANCE_TRUTH)
         if self._lockstep:
             self._clock_pub = self.publisher(CLOCK)
-        self.subscription(THRUST_COMMAND, self._on_command)
+        self._command_sub = self.subscription(THRUST_COMMAND, self._on_command)
         self.expect_input(THRUST_COMMAND)
 
     def activate(self) -> None:
@@ -206,6 +206,8 @@ class PlantNode(DpNode[PlantSettings]):
         due = self._schedule_start + (self._k - self._schedule_k0) * self._dt
         self._tick_late_ms.append((time.monotonic() - due - self._dt) * 1e3)
         if self._command is None:
+            self._take_delivered_commands()
+        if self._command is None:
             self._deadline_misses += 1
             if len(self._missed_steps) < 20:
                 self._missed_steps.append(self._k)
@@ -213,6 +215,18 @@ class PlantNode(DpNode[PlantSettings]):
         else:
             u = self._command
         self._advance(u)
+
+    def _take_delivered_commands(self) -> None:
+        """Commands DDS has delivered but the executor has not dispatched yet: rclpy runs ready
+        timers before ready subscriptions, so after a stall of the process the tick would
+        otherwise miss a command that arrived in time."""
+        handle = self._command_sub.handle
+        with handle:
+            while self._command is None:
+                taken = handle.take_message(JointState, False)
+                if taken is None:
+                    return
+                self._on_command(taken[0])
 
     def _safe_step(self) -> None:
         """The period in progress with zero thrust, then pause (deactivated)."""
