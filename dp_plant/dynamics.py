@@ -15,11 +15,22 @@ from dp_common.vessel import VesselModel
 
 
 def derivatives(
-    eta: FloatArray, nu: FloatArray, tau: FloatArray, d: FloatArray, model: VesselModel
+    eta: FloatArray,
+    nu: FloatArray,
+    tau: FloatArray,
+    d: FloatArray,
+    model: VesselModel,
+    current: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Right-hand side of eq (1)-(2). Returns (eta_dot, nu_dot), each shape (3,)."""
-    eta_dot = rotation(float(eta[2])) @ nu
-    nu_dot = model.M_inv @ (tau - model.D @ nu + d)
+    """Right-hand side of eq (1)-(2). Returns (eta_dot, nu_dot), each shape (3,).
+
+    current: earth-fixed current [m/s north, m/s east]; the damping then acts on the relative
+    velocity nu_r = nu - R^T v_c (Fossen 2021, ch. 10), so a free hull drifts with the water.
+    """
+    r = rotation(float(eta[2]))
+    eta_dot = r @ nu
+    nu_r = nu if current is None else nu - r.T @ np.array([current[0], current[1], 0.0])
+    nu_dot = model.M_inv @ (tau - model.D @ nu_r + d)
     return eta_dot, nu_dot
 
 
@@ -31,8 +42,9 @@ def rk4_step(
     model: VesselModel,
     dt: float,
     substeps: int = 1,
+    current: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Integrate eq (1)-(2) over dt [s] with tau and d held constant; classic RK4 sub-steps.
+    """Integrate eq (1)-(2) over dt [s] with tau, d and the current held; classic RK4 sub-steps.
 
     Returns new (eta, nu); the inputs are not modified. Heading is left unwrapped (continuous).
     """
@@ -42,10 +54,10 @@ def rk4_step(
     w = np.asarray(d, dtype=float)
     h = dt / substeps
     for _ in range(substeps):
-        k1e, k1n = derivatives(e, n, t, w, model)
-        k2e, k2n = derivatives(e + 0.5 * h * k1e, n + 0.5 * h * k1n, t, w, model)
-        k3e, k3n = derivatives(e + 0.5 * h * k2e, n + 0.5 * h * k2n, t, w, model)
-        k4e, k4n = derivatives(e + h * k3e, n + h * k3n, t, w, model)
+        k1e, k1n = derivatives(e, n, t, w, model, current)
+        k2e, k2n = derivatives(e + 0.5 * h * k1e, n + 0.5 * h * k1n, t, w, model, current)
+        k3e, k3n = derivatives(e + 0.5 * h * k2e, n + 0.5 * h * k2n, t, w, model, current)
+        k4e, k4n = derivatives(e + h * k3e, n + h * k3n, t, w, model, current)
         e = e + (h / 6.0) * (k1e + 2.0 * k2e + 2.0 * k3e + k4e)
         n = n + (h / 6.0) * (k1n + 2.0 * k2n + 2.0 * k3n + k4n)
     return e, n

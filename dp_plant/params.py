@@ -6,6 +6,7 @@ state and the HIL timing. Defaults come from the core's config dataclasses.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -23,7 +24,7 @@ from dp_common.params import (
     vessel_specs,
 )
 from dp_common.validation import positive, vector
-from dp_plant.environment import ConstantDisturbance
+from dp_plant.environment import Bias, Current, Froude, Weather, Wind
 from dp_plant.plant import PlantConfig
 
 MODES = ("lockstep", "realtime")
@@ -43,6 +44,7 @@ class PlantSettings:
     eta0: FloatArray
     nu0: FloatArray
     lockstep_timeout_s: float
+    seed: int  # of every random process of the environment
 
 
 def build(v: Mapping[str, Any]) -> PlantSettings:
@@ -50,7 +52,13 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         config=PlantConfig(
             model=vessel_model(v),
             thrusters=thrusters_from(v),
-            environment=ConstantDisturbance(vector("disturbance.d", v["disturbance.d"], 3)),
+            environment=Weather(
+                d=vector("disturbance.d", v["disturbance.d"], 3),
+                bias=Bias(vector("bias.sigma", v["bias.sigma"], 3), v["bias.time_constant_s"]),
+                current=Current(**_fields(v, "current", _CURRENT)),
+                wind=Wind(**_fields(v, "wind", _WIND)),
+                froude=Froude(v["environment.scale"]),
+            ),
             substeps=int(v["substeps"]),
         ),
         mode=str(v["mode"]),
@@ -59,7 +67,52 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         eta0=vector("initial.eta", v["initial.eta"], 3),
         nu0=vector("initial.nu", v["initial.nu"], 3),
         lockstep_timeout_s=positive("lockstep_timeout_s", v["lockstep_timeout_s"]),
+        seed=int(v["environment.seed"]),
     )
+
+
+# Wind field -> (parameter name after "wind.", description); full scale like a sea state
+_WIND = {
+    "speed": ("speed_mps", "mean wind speed [m/s], full scale; 0 with no gust = no wind"),
+    "direction": ("direction_deg", "direction the wind blows towards [deg, NED]"),
+    "gust_sigma": ("gust_sigma_mps", "std of the Gauss-Markov gust [m/s], full scale"),
+    "gust_T": ("gust_time_constant_s", "gust time constant [s], full scale"),
+    "c_x": ("c_x", "surge coefficient: C_X = -c_x cos(gamma) (Fossen 2021 sec. 10.1.1)"),
+    "c_y": ("c_y", "sway coefficient: C_Y = c_y sin(gamma)"),
+    "c_n": ("c_n", "yaw coefficient: C_N = c_n sin(2 gamma)"),
+    "frontal_area": ("frontal_area_m2", "frontal projected area A_F [m^2], full scale"),
+    "lateral_area": ("lateral_area_m2", "lateral projected area A_L [m^2], full scale"),
+    "length": ("length_m", "length overall [m], full scale"),
+    "air_density": ("air_density", "air density [kg/m^3]"),
+}
+_DEG = ("direction", "direction_sigma")
+
+
+def _fields(
+    v: Mapping[str, Any], prefix: str, table: dict[str, tuple[str, str]]
+) -> dict[str, float]:
+    """Core fields from their parameters (degrees -> radians where the parameter says _deg)."""
+    return {
+        f: math.radians(v[f"{prefix}.{n}"]) if f in _DEG else float(v[f"{prefix}.{n}"])
+        for f, (n, _) in table.items()
+    }
+
+
+def _full_scale(cls: type, name: str) -> float:
+    """A core default as its parameter states it (degrees where the parameter says _deg)."""
+    value = float(default_of(cls, name))
+    return math.degrees(value) if name in _DEG else value
+
+
+_CURRENT = {
+    "speed": ("speed_mps", "mean current speed [m/s], full scale; 0 with no variation = none"),
+    "direction": ("direction_deg", "direction the current sets towards [deg, NED]"),
+    "speed_sigma": ("speed_sigma_mps", "std of the Gauss-Markov speed variation [m/s], full scale"),
+    "speed_T": ("speed_time_constant_s", "time constant of the speed variation [s], full scale"),
+    "direction_sigma": ("direction_sigma_deg", "std of the direction variation [deg]"),
+    "direction_T": ("direction_time_constant_s", "time constant of the direction variation [s]"),
+    "max_speed": ("max_speed_mps", "the speed is clamped to [0, this] [m/s], full scale"),
+}
 
 
 PLANT = NodeContract(
@@ -87,12 +140,35 @@ PLANT = NodeContract(
         ),
         ParamSpec(
             "disturbance.d",
-            flat(default_of(ConstantDisturbance, "d")),
+            flat(default_of(Weather, "d")),
             "constant body-frame disturbance [N, N, N m]",
             read_only=False,
         ),
         ParamSpec("initial.eta", [0.0, 0.0, 0.0], "initial [x, y, psi] in world_ned [m, m, rad]"),
         ParamSpec("initial.nu", [0.0, 0.0, 0.0], "initial [u, v, r] in base_link_frd"),
+        ParamSpec("environment.seed", 0, "seed of the environment's random processes", True, 0),
+        ParamSpec(
+            "environment.scale",
+            float(default_of(Froude, "scale")),
+            "Froude scale 1:scale of the model ship; current and wind are given at full scale",
+            True,
+            1.0,
+        ),
+        ParamSpec(
+            "bias.sigma",
+            flat(default_of(Bias, "sigma")),
+            "std of the Gauss-Markov bias around disturbance.d [N, N, N m], model scale",
+        ),
+        ParamSpec(
+            "bias.time_constant_s",
+            float(default_of(Bias, "T")),
+            "bias time constant [s], model scale (the paper's d generalised)",
+        ),
+        *(
+            ParamSpec(f"current.{name}", _full_scale(Current, f), doc)
+            for f, (name, doc) in _CURRENT.items()
+        ),
+        *(ParamSpec(f"wind.{name}", _full_scale(Wind, f), doc) for f, (name, doc) in _WIND.items()),
         ParamSpec(
             "lockstep_timeout_s",
             5.0,

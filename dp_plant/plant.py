@@ -16,20 +16,20 @@ from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits
 from dp_common.validation import vector
 from dp_common.vessel import VesselModel
 from dp_plant.dynamics import rk4_step
-from dp_plant.environment import ConstantDisturbance, Environment
+from dp_plant.environment import Environment, Weather, current_load
 
 
 @dataclass(frozen=True, eq=False)
 class PlantConfig:
     """The true vessel: model, thrusters with their physical limits, the environment.
 
-    environment: the disturbance model (`dp_plant.environment`); the paper's constant d.
+    environment: the disturbance model (`dp_plant.environment`); default: no disturbance.
     substeps: RK4 sub-steps per sample period.
     """
 
     model: VesselModel = field(default_factory=VesselModel)
     thrusters: tuple[Thruster, ...] = CS2_THRUSTERS
-    environment: Environment = field(default_factory=ConstantDisturbance)
+    environment: Environment = field(default_factory=Weather)
     substeps: int = 4
     B: FloatArray = field(init=False, repr=False)
     limits: FloatArray = field(init=False, repr=False)
@@ -67,7 +67,7 @@ class PlantStep:
     state: PlantState
     u_applied: FloatArray  # per-thruster force after saturation [N], shape (n,)
     tau_applied: FloatArray  # B u_applied, generalized force [N, N, N m], shape (3,)
-    d: FloatArray  # disturbance acting over the period, shape (3,)
+    d: FloatArray  # disturbance over the period incl. the current's D R^T v_c at its start, (3,)
 
 
 def initial_state(
@@ -92,6 +92,11 @@ def plant_step(
         raise ValueError(f"thruster command must be finite, got {u.tolist()}")
     u_applied = saturate(u, cfg.limits)
     tau_applied = cfg.B @ u_applied
-    d, env = cfg.environment.step(state.environment, t, dt, state.eta, state.nu)
-    eta, nu = rk4_step(state.eta, state.nu, tau_applied, d, cfg.model, dt, cfg.substeps)
+    sea, env = cfg.environment.step(state.environment, t, dt, state.eta, state.nu)
+    eta, nu = rk4_step(
+        state.eta, state.nu, tau_applied, sea.force, cfg.model, dt, cfg.substeps, sea.current
+    )
+    d = sea.force
+    if sea.current is not None:  # the lumped disturbance the observer is to estimate
+        d = d + current_load(cfg.model.D, float(state.eta[2]), sea.current)
     return PlantStep(PlantState(eta, nu, env), u_applied, tau_applied, d)

@@ -67,7 +67,7 @@ class PlantNode(DpNode[PlantSettings]):
         self._last_k = round(s.duration_s * s.rate_hz) if s.duration_s > 0 else None
         self._lockstep = s.mode == "lockstep"
         self._cfg: PlantConfig = s.config
-        self._state: PlantState = initial_state(self._cfg, s.eta0, s.nu0)
+        self._state: PlantState = initial_state(self._cfg, s.eta0, s.nu0, s.seed)
         self._k = 0
         self._epoch_ns = 0
         self._started = False

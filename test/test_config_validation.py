@@ -11,7 +11,7 @@ from dp_common.vessel import VesselModel
 from dp_control.backstepping import BacksteppingConfig
 from dp_hil.scenario.scenario import scenario_from_dict
 from dp_observer.observer import ObserverConfig
-from dp_plant.environment import ConstantDisturbance
+from dp_plant.environment import Weather
 from dp_plant.plant import PlantConfig
 
 INVALID = [
@@ -50,7 +50,7 @@ INVALID = [
     (lambda: Thruster("x", 0.0, 0.0, "surge", 0.0), "thruster 'x' max_thrust_N must be > 0"),
     (lambda: Thruster("x", math.nan, 0.0, "surge"), "thruster 'x' x must be finite"),
     (lambda: PlantConfig(substeps=0), "substeps must be an integer >= 1, got 0"),
-    (lambda: ConstantDisturbance(d=[1.0, 2.0]), "disturbance.d: expected 3 numbers"),
+    (lambda: Weather(d=[1.0, 2.0]), "disturbance.d: expected 3 numbers"),
     (lambda: PlantConfig(thrusters=CS2_THRUSTERS[:1] * 3), "thrusters: names must be unique"),
     (
         lambda: AllocationConfig(method="pseudo"),

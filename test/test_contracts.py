@@ -38,7 +38,7 @@ def _alternative(spec: ParamSpec) -> Any:
     if isinstance(d, int):
         return d + 1
     if isinstance(d, float):
-        return d * 1.5 if d else 0.5
+        return 4.0 if math.isinf(d) else d * 1.5 if d else 0.5
     if isinstance(d, str):
         others = [c for c in spec.choices or (d + "_x",) if c != d]
         return others[0] if others else d

@@ -14,6 +14,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from dp_hil.analysis.runs import load_run
 from dp_hil.graph.launcher import (
     NODE_MODULES,
     RunError,
@@ -305,3 +306,20 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
     finally:
         codes = stop_nodes(procs)
     assert codes == dict.fromkeys(NODE_MODULES, 0)
+
+
+def test_lockstep_graph_reproduces_the_seeded_weather_and_the_bag_keeps_the_seed(
+    tmp_path: Path, domain_id: int
+) -> None:
+    weather = load_scenario(PAPER.with_name("cs2_weather.yaml")).with_timing(duration_s=3.0)
+    run = run_graph(weather, "lockstep", tmp_path, domain_id, "/wx", progress=None)
+    ref = simulate(weather)
+    for name in ("eta", "nu", "d_hat", "tau_cmd", "u_cmd", "tau_applied", "d_true"):
+        np.testing.assert_allclose(
+            getattr(run.trajectory, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name
+        )
+    assert np.ptp(ref.d_true, axis=0).min() > 0.0  # the disturbance does vary
+    recorded = load_run(run.out_dir / "bag")
+    assert recorded.params["plant"]["environment.seed"] == 1
+    other = simulate(weather.with_params({"plant": {"environment.seed": 2}}))
+    assert np.abs(other.d_true - ref.d_true).max() > 1e-3  # another seed, another sea

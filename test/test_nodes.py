@@ -34,7 +34,7 @@ from dp_hil.ros.conversions import (
 from dp_hil.ros.qos import CHAIN_QOS
 from dp_observer import observer
 from dp_observer.observer_node import ObserverNode
-from dp_plant.environment import ConstantDisturbance
+from dp_plant.environment import Weather
 from dp_plant.plant import PlantConfig, initial_state, plant_step
 from dp_plant.plant_node import PlantNode
 from test.ros_helpers import private_context, spin_until
@@ -256,7 +256,7 @@ def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -
     command.publish(joint_state_msg(names, u, 0))
     assert spin_until(executor, lambda: len(poses) >= 2 and len(applied) >= 1)
     expected = plant_step(
-        PlantConfig(environment=ConstantDisturbance(np.array([1.0, 1.0, 0.1]))),
+        PlantConfig(environment=Weather(d=np.array([1.0, 1.0, 0.1]))),
         initial_state(PlantConfig(), eta0),
         u,
         0.0,

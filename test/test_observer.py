@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dp_observer.observer import ObserverConfig, estimate, initial_state, propagate
-from dp_plant.environment import ConstantDisturbance
+from dp_plant.environment import Weather
 from dp_plant.plant import PlantConfig, plant_step
 from dp_plant.plant import initial_state as plant_initial
 
@@ -13,7 +13,7 @@ def _run(k0: np.ndarray, dt: float, t_end: float) -> tuple[np.ndarray, np.ndarra
     """Observer on a plant moved by a varying thrust under constant d; returns t, d_tilde, d."""
     cfg = ObserverConfig(k0)
     d = np.array([1.0, 1.0, 0.1])
-    plant = PlantConfig(environment=ConstantDisturbance(d))
+    plant = PlantConfig(environment=Weather(d=d))
     state = plant_initial(plant, [0.0, 0.0, 0.2], [0.1, 0.0, 0.0])
     q = initial_state(cfg, state.nu)
     times, errors = [], []

@@ -8,7 +8,7 @@ import pytest
 from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_matrix
 from dp_common.vessel import VesselModel
 from dp_plant.dynamics import rk4_step
-from dp_plant.environment import ConstantDisturbance
+from dp_plant.environment import Weather
 from dp_plant.plant import PlantConfig, initial_state, plant_step
 
 PAPER_B = np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.075, -0.075, 0.465]])
@@ -64,7 +64,7 @@ def test_plant_step_applies_its_own_limits_and_reports_applied_force() -> None:
         Thruster(t.name, t.x, t.y, t.axis, lim)
         for t, lim in zip(CS2_THRUSTERS, [4.0, 4.0, 2.0], strict=True)
     )
-    cfg = PlantConfig(thrusters=weak, environment=ConstantDisturbance(np.array([1.0, 1.0, 0.1])))
+    cfg = PlantConfig(thrusters=weak, environment=Weather(d=np.array([1.0, 1.0, 0.1])))
     step = plant_step(cfg, initial_state(PlantConfig(), [0, 0, 0]), [10.0, -10.0, 3.0], 0.0, 0.01)
     np.testing.assert_array_equal(step.u_applied, [4.0, -4.0, 2.0])
     np.testing.assert_allclose(step.tau_applied, PAPER_B @ [4.0, -4.0, 2.0])

@@ -33,7 +33,14 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
         lo = -math.inf if spec.min_value is None else spec.min_value
         hi = math.inf if spec.max_value is None else spec.max_value
         if isinstance(spec.default, int) and not isinstance(spec.default, bool):
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+            big = 2**63 - 1  # an open end of an integer range (int64)
+            d.integer_range = [
+                IntegerRange(
+                    from_value=int(lo) if math.isfinite(lo) else -big,
+                    to_value=int(hi) if math.isfinite(hi) else big,
+                    step=1,
+                )
+            ]
         else:
             d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
     return d

@@ -16,7 +16,8 @@ Sections:
   initial: {x, y, psi_deg, nu}, setpoint: {x, y, psi_deg}
   observer: nonlinear | none, observer_thrust: applied | allocated | commanded,
   control_law: backstepping
-  gains, fuzzy, reference_model, allocation, disturbance: {key: value} -> the parameter
+  gains, fuzzy, reference_model, allocation, disturbance, environment (seed, scale), bias,
+  current, wind: {key: value} -> the parameter
                                           `<section>.<key>` of whichever node has it
   plant / observer / controller / allocator (as mappings): parameters passed to that node
                                           as they are, e.g. `plant: {substeps: 8}`
@@ -50,7 +51,17 @@ CONTRACTS: dict[str, NodeContract[Any]] = {
 }
 OBSERVERS = {"nonlinear": True, "none": False}
 # sections whose keys are parameters `<section>.<key>` of the node(s) that have them
-PREFIX_SECTIONS = ("gains", "fuzzy", "reference_model", "allocation", "disturbance")
+PREFIX_SECTIONS = (
+    "gains",
+    "fuzzy",
+    "reference_model",
+    "allocation",
+    "disturbance",
+    "environment",
+    "bias",
+    "current",
+    "wind",
+)
 _TOP_LEVEL = (
     "name",
     "description",
@@ -299,7 +310,7 @@ class Scenario:
         """Can the thrusters hold the steady disturbance, B u = -d, within the allocator's
         limits and within the physical ones the plant enforces (they may differ)?"""
         physical = AllocationConfig(self.plant.config.thrusters)
-        steady = self.plant.config.environment.steady()
+        steady = self.plant.config.environment.steady(self.plant.config.model.D)
         return [
             (label, cfg, feasibility(cfg, -steady))
             for label, cfg in (

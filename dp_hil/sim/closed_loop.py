@@ -45,7 +45,7 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, FloatArray]:
     tau_applied = np.zeros((n_steps, 3))
     d_true = np.zeros((n_steps, 3))
 
-    state = initial_state(plant_cfg, scn.eta0, scn.nu0)
+    state = initial_state(plant_cfg, scn.eta0, scn.nu0, scn.plant.seed)
     obs: ObserverTrack | None = None
     thrust: FloatArray | None = None  # what the observer is fed for the last period
     ctl = ControllerState()
