@@ -303,4 +303,10 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
         executor.remove_node(node)
         node.destroy_node()  # type: ignore[no-untyped-call]
         rclpy.try_shutdown()
-    return 0
+    # Everything is closed and DDS has said goodbye. Leave now: the interpreter's teardown would
+    # free rclpy's remaining C++ objects (the lifecycle state machine among them) in an
+    # arbitrary order, and once in many hundred exits that aborted a process here (glibc
+    # "malloc_consolidate(): unaligned fastbin chunk detected") after a complete run.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
