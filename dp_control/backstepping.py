@@ -50,16 +50,18 @@ class BacksteppingConfig:
 
     def force(
         self,
+        memory: None,
+        dt: float | None,
         eta: ArrayLike,
         nu: ArrayLike,
         d_hat: ArrayLike,
         eta_d: ArrayLike,
         eta_d_dot: ArrayLike,
         eta_d_ddot: ArrayLike,
-    ) -> tuple[FloatArray, FloatArray]:
-        """The `ControlLaw` protocol: (tau of eq 15, z2 of eq 14)."""
+    ) -> tuple[FloatArray, FloatArray, None]:
+        """The `ControlLaw` protocol: (tau of eq 15, z2 of eq 14, no memory)."""
         tau = control_law(self, eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
-        return tau, velocity_error(self, eta, nu, eta_d, eta_d_dot)
+        return tau, velocity_error(self, eta, nu, eta_d, eta_d_dot), None
 
 
 def virtual_control(

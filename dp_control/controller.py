@@ -9,7 +9,7 @@ time between samples (from stamps in the node), so the node and the in-process l
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,23 +25,28 @@ from dp_control.reference_model import (
 
 
 class ControlLaw(Protocol):
-    """A DP control law: the generalized force demand for one sample, and the velocity error
-    that drives the fuzzy compensator (z2 of eq 14 for backstepping). Body frame, (3,) each."""
+    """A DP control law: the generalized force demand for one sample, the velocity error that
+    drives the fuzzy compensator (z2 of eq 14 for backstepping), body frame, (3,) each, and
+    the law's own memory for the next sample (None for a static law; the PID's integral).
+    memory is None at the first sample; dt [s] is the time since the previous one (None first).
+    """
 
     def force(
         self,
+        memory: Any,
+        dt: float | None,
         eta: ArrayLike,
         nu: ArrayLike,
         d_hat: ArrayLike,
         eta_d: ArrayLike,
         eta_d_dot: ArrayLike,
         eta_d_ddot: ArrayLike,
-    ) -> tuple[FloatArray, FloatArray]: ...
+    ) -> tuple[FloatArray, FloatArray, Any]: ...
 
 
 @dataclass(frozen=True, eq=False)
 class ControllerConfig:
-    law: ControlLaw  # backstepping (eq 12-15) today; chosen by the controller's `law` parameter
+    law: ControlLaw  # backstepping (eq 12-15) or the PID baseline, by the `law` parameter
     fuzzy: fz.FuzzyConfig | None = None  # None: eq (15), no saturation compensation
     reference: ReferenceModelConfig | None = None  # None: eta_d is the setpoint
 
@@ -52,6 +57,7 @@ class ControllerState:
     reference: ReferenceState | None = None
     last_z2: FloatArray | None = None
     last_t: float | None = None
+    law: Any = None  # the law's memory (the PID's integral)
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,14 +94,14 @@ def controller_step(
             weights = fz.initial_fuzzy(cfg.fuzzy)
         elif state.last_z2 is not None and dt is not None and dt > 0:
             weights = fz.update(cfg.fuzzy, weights, state.last_z2, dt)
-    tau, z2 = cfg.law.force(eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
+    tau, z2, memory = cfg.law.force(state.law, dt, eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
     comp = (
         fz.compensation(cfg.fuzzy, weights, z2)
         if cfg.fuzzy is not None and weights is not None
         else np.zeros(3)
     )
     out = ControllerOutput(tau - comp, z2, np.asarray(eta_d, float), comp)
-    return out, replace(state, fuzzy=weights, reference=ref, last_z2=z2, last_t=t)
+    return out, replace(state, fuzzy=weights, reference=ref, last_z2=z2, last_t=t, law=memory)
 
 
 def adaptive_peak(state: ControllerState) -> tuple[float, float]:

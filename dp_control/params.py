@@ -27,6 +27,7 @@ from dp_common.validation import vector
 from dp_control.backstepping import BacksteppingConfig
 from dp_control.controller import ControlLaw, ControllerConfig
 from dp_control.fuzzy import FuzzyConfig
+from dp_control.pid import PidConfig
 from dp_control.reference_model import ReferenceModelConfig
 
 
@@ -36,8 +37,19 @@ def _backstepping(v: Mapping[str, Any]) -> ControlLaw:
     )
 
 
+def _pid(v: Mapping[str, Any]) -> ControlLaw:
+    return PidConfig(
+        np.asarray(v["pid.omega"], float),
+        np.asarray(v["pid.integral_limit_N"], float),
+        vessel_model(v),
+    )
+
+
 # law name -> builder from the controller's parameter values
-LAWS: dict[str, Callable[[Mapping[str, Any]], ControlLaw]] = {"backstepping": _backstepping}
+LAWS: dict[str, Callable[[Mapping[str, Any]], ControlLaw]] = {
+    "backstepping": _backstepping,
+    "pid": _pid,
+}
 _FUZZY_SCALARS = ("gamma_omega", "K3", "gamma_eps", "K4", "width")
 _FUZZY_ARRAYS = ("centers", "scale")
 _REFERENCE_ARRAYS = ("omega", "zeta", "v_max", "a_max")
@@ -97,7 +109,22 @@ CONTROLLER = NodeContract(
     "controller",
     (
         *vessel_specs("modelled"),
-        ParamSpec("law", "backstepping", "control law", choices=tuple(LAWS)),
+        ParamSpec(
+            "law",
+            "backstepping",
+            "control law: backstepping (eq 12-15, with the observer's d_hat) or pid (baseline)",
+            choices=tuple(LAWS),
+        ),
+        ParamSpec(
+            "pid.omega",
+            flat(default_of(PidConfig, "omega")),
+            "PID bandwidth per DOF [rad/s]: a triple closed-loop pole at -omega",
+        ),
+        ParamSpec(
+            "pid.integral_limit_N",
+            flat(default_of(PidConfig, "integral_limit")),
+            "anti-windup: |Ki z| <= this per DOF [N, N, N m] (the thrusters' reach)",
+        ),
         ParamSpec(
             "gains.K1",
             diagonal(default_of(BacksteppingConfig, "K1")),

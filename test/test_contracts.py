@@ -19,7 +19,7 @@ import yaml
 
 from dp_allocation.params import ALLOCATOR
 from dp_common.params import ParamSpec
-from dp_control.params import CONTROLLER
+from dp_control.params import CONTROLLER, LAWS
 from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import CONTRACTS, load_scenario, scenario_from_dict
 from dp_observer.params import OBSERVER, THRUST_SOURCES
@@ -64,6 +64,8 @@ def _case(node: str, spec: ParamSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     extra = {}
     if switch and switch != spec.name and any(s.name == switch for s in CONTRACTS[node].specs):
         extra[switch] = True  # a part's parameters only count when the part is on
+    if node == "controller" and section in LAWS:
+        extra["law"] = section  # a law's parameters only count when it is the law
     base = {**BASE, node: {**BASE.get(node, {}), **extra}}
     value = 2.0 if spec.name == "duration_s" else _alternative(spec)
     return base, {**base, node: {**base[node], spec.name: value}}

@@ -323,3 +323,14 @@ def test_lockstep_graph_reproduces_the_seeded_weather_and_the_bag_keeps_the_seed
     assert recorded.params["plant"]["environment.seed"] == 1
     other = simulate(weather.with_params({"plant": {"environment.seed": 2}}))
     assert np.abs(other.d_true - ref.d_true).max() > 1e-3  # another seed, another sea
+
+
+def test_lockstep_graph_reproduces_the_pid_baseline(tmp_path: Path, domain_id: int) -> None:
+    data = merged(read_scenario_data(PAPER), {"control_law": "pid", "observer": "none"})
+    scn = scenario_from_dict({**data, "duration_s": 3.0})
+    run = run_graph(scn, "lockstep", tmp_path, domain_id, "/pid", progress=None, record=False)
+    ref = simulate(scn)
+    for name in ("eta", "nu", "tau_cmd", "u_cmd", "tau_applied"):
+        np.testing.assert_allclose(
+            getattr(run.trajectory, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name
+        )

@@ -17,7 +17,7 @@ Sections:
   observer: nonlinear | none, observer_thrust: applied | allocated | commanded,
   control_law: backstepping
   gains, fuzzy, reference_model, allocation, disturbance, environment (seed, scale), bias,
-  current, wind: {key: value} -> the parameter
+  current, wind, pid: {key: value} -> the parameter
                                           `<section>.<key>` of whichever node has it
   plant / observer / controller / allocator (as mappings): parameters passed to that node
                                           as they are, e.g. `plant: {substeps: 8}`
@@ -61,6 +61,7 @@ PREFIX_SECTIONS = (
     "bias",
     "current",
     "wind",
+    "pid",
 )
 _TOP_LEVEL = (
     "name",
