@@ -8,6 +8,7 @@ reaches the settings (no parameter is silently ignored).
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -199,3 +200,34 @@ def test_shipped_params_file_is_the_paper_scenario(tmp_path: Path) -> None:
         written = shipped[f"/**/{node}"]["ros__parameters"]
         rebuilt = CONTRACTS[node].values({k: v for k, v in written.items() if k != "use_sim_time"})
         assert _same(rebuilt, values), node
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("control_law: foo", r"control_law must be one of \['backstepping', 'pid'\], got 'foo'"),
+        (
+            "current: {speed_mps: -1}",
+            r"parameter current.speed_mps: current.speed_mps must be >= 0",
+        ),
+        ("wind: {gust: 3}", r"wind.gust: unknown key; allowed: \['air_density'"),
+        ("bias: {time_constant_s: 0}", r"bias.time_constant_s must be > 0"),
+    ],
+)
+def test_a_bad_scenario_is_one_line_naming_the_key_and_exit_2_before_any_process(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    text: str,
+    match: str,
+) -> None:
+    from dp_hil.cli import main
+
+    monkeypatch.chdir(tmp_path)  # a run would create runs/<name>/ here
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"duration_s: 10\n{text}\n")
+    assert main(["run", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("dp-hil run: error: ")
+    assert re.search(match, err), err
+    assert not (tmp_path / "runs").exists()  # refused before any directory or process
