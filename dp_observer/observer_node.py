@@ -31,7 +31,6 @@ class ObserverNode(DpNode[ObserverSettings]):
         self.cleanup()
 
     def configure(self) -> None:
-        self._thrust_topic = thrust_source_topic(self.settings.thrust_source)
         self._pub = self.publisher(DISTURBANCE_ESTIMATE)
         self.subscription(TWIST, self._on_twist)
         self.subscription(self._thrust_topic, self._on_thrust)

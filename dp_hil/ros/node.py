@@ -41,7 +41,7 @@ from rclpy.subscription import Subscription
 from dp_common.params import NodeContract
 from dp_hil.ros.param_bridge import ParameterBridge
 from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES
-from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, message_class, publications, subscriptions
+from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, message_class, publications
 
 T = TypeVar("T")
 
@@ -103,9 +103,6 @@ class DpNode(LifecycleNode, Generic[T]):
 
     def table_publications(self) -> list[tuple[Any, int]]:
         return publications(self.get_name(), self.params.values)
-
-    def table_subscriptions(self) -> list[str]:
-        return [t.name for t in subscriptions(self.get_name(), self.params.values)]
 
     def unmatched(self) -> list[str]:
         return [f"{name} {count()}/{need}" for name, count, need in self._links if count() < need]

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Any
 
 Condition = tuple[str, str, Any]  # (node, parameter, value)
-NODES = ("plant", "observer", "controller", "allocator")
 
 POSE = "state/pose"
 TWIST = "state/twist"
