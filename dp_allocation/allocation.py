@@ -19,11 +19,13 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
+from dp_common.frames import mv
 from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
 from dp_common.validation import one_of
 
@@ -87,26 +89,31 @@ class Allocation:
     u: FloatArray
     u_unconstrained: FloatArray
     tau_achieved: FloatArray
-    saturated: bool
+    saturated: Any  # bool; per member (N,) for a batch
 
 
 def allocate(cfg: AllocationConfig, tau: ArrayLike) -> Allocation:
-    """Thruster forces for the generalized force demand tau [N, N, N m], within the limits."""
+    """Thruster forces for the generalized force demand tau [N, N, N m], within the limits.
+
+    One demand (3,) or a batch (N, 3); for a batch u is (N, n) and `saturated` per member."""
     t = np.asarray(tau, dtype=float)
-    if t.shape != (3,) or not np.all(np.isfinite(t)):
+    if t.shape[-1:] != (3,) or t.ndim > 2 or not np.all(np.isfinite(t)):
         raise ValueError(f"tau must be 3 finite numbers, got {np.asarray(tau).tolist()}")
-    u0 = cfg.B_pinv @ t
-    load = np.abs(u0) / cfg.limits
-    peak = float(load.max())
-    if peak <= 1.0:
-        u = u0
-    elif cfg.method == "clip":
+    u0 = mv(cfg.B_pinv, t)
+    peak = np.max(np.abs(u0) / cfg.limits, axis=-1, keepdims=True)
+    if cfg.method == "clip":  # within the limits clipping changes nothing
         u = saturate(u0, cfg.limits)
     elif cfg.method == "scale":
-        u = u0 / peak
+        u = u0 / np.maximum(peak, 1.0)
     else:
-        u = box_least_squares(cfg.B, t, cfg.limits, np.asarray(cfg.weights))
-    return Allocation(u, u0, cfg.B @ u, peak > 1.0)
+        u = u0.copy()
+        weights = np.asarray(cfg.weights)
+        rows = np.atleast_2d(u)
+        for i in np.flatnonzero(np.atleast_2d(peak)[:, 0] > 1.0):
+            limits = np.atleast_2d(cfg.limits)[i % len(np.atleast_2d(cfg.limits))]
+            rows[i] = box_least_squares(cfg.B, np.atleast_2d(t)[i], limits, weights)
+    saturated = peak[..., 0] > 1.0
+    return Allocation(u, u0, mv(cfg.B, u), bool(saturated) if t.ndim == 1 else saturated)
 
 
 def box_least_squares(

@@ -1,6 +1,10 @@
 """Frames and angle helpers shared by every core (NED earth frame, FRD body frame).
 
 The paper's J(psi) in eq (12)-(13) is the rotation R(psi) of eq (3).
+
+Batch convention of the cores: a vector is an array of shape (..., 3), a per-vessel scalar
+(heading, speed, a gust) one of shape (..., 1), so one vessel is shape (3,) and an ensemble of N
+(N, 3); `rotate`, `rotate_t`, `mv` and `pose_error` work on any such leading shape.
 """
 
 from __future__ import annotations
@@ -21,6 +25,67 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def wrap_angles(angle: FloatArray) -> FloatArray:
+    """wrap_angle element-wise, for arrays."""
+    return np.asarray((angle + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+def heading(eta: FloatArray) -> FloatArray:
+    """psi of a pose (or of a batch of poses), shape (..., 1)."""
+    return eta[..., 2:3]
+
+
+def _one(psi: ArrayLike, v: FloatArray) -> float | None:
+    """psi as a float when psi and v are one vessel's (a float or shape (1,); v (3,))."""
+    if v.ndim != 1:
+        return None
+    if isinstance(psi, np.ndarray):
+        return float(psi[0]) if psi.shape == (1,) else None
+    return float(psi)  # type: ignore[arg-type]
+
+
+def rotate(psi: ArrayLike, v: FloatArray) -> FloatArray:
+    """R(psi) v for vectors v (..., 3) and headings psi (..., 1) or a float: body -> earth."""
+    one = _one(psi, v)
+    if one is not None:  # one vessel: scalar math is several times faster than ufuncs on (1,)
+        c, s = math.cos(one), math.sin(one)
+        x, y, z = v.tolist()
+        return np.array([c * x - s * y, s * x + c * y, z])
+    cb, sb = np.cos(psi), np.sin(psi)
+    xb, yb = v[..., 0:1], v[..., 1:2]
+    return np.concatenate([cb * xb - sb * yb, sb * xb + cb * yb, v[..., 2:3]], axis=-1)
+
+
+def rotate_t(psi: ArrayLike, v: FloatArray) -> FloatArray:
+    """R(psi)^T v: earth -> body, shapes as `rotate`."""
+    one = _one(psi, v)
+    if one is not None:
+        c, s = math.cos(one), math.sin(one)
+        x, y, z = v.tolist()
+        return np.array([c * x + s * y, c * y - s * x, z])
+    cb, sb = np.cos(psi), np.sin(psi)
+    xb, yb = v[..., 0:1], v[..., 1:2]
+    return np.concatenate([cb * xb + sb * yb, cb * yb - sb * xb, v[..., 2:3]], axis=-1)
+
+
+def skew_t(v: FloatArray) -> FloatArray:
+    """S_YAW^T v = [v_y, -v_x, 0] for vectors (..., 3)."""
+    return np.concatenate([v[..., 1:2], -v[..., 0:1], np.zeros_like(v[..., 2:3])], axis=-1)
+
+
+def mv(a: FloatArray, v: ArrayLike) -> FloatArray:
+    """The matrix a (m, n) times vectors v (..., n): shape (..., m)."""
+    x = v if isinstance(v, np.ndarray) else np.asarray(v, dtype=float)
+    return np.asarray(a @ x if x.ndim == 1 else x @ a.T)
+
+
+def planar(v: FloatArray) -> FloatArray:
+    """A horizontal earth-frame vector (..., 2) as a 3-DOF one (..., 3) with zero yaw."""
+    if v.ndim == 1:
+        return np.array([v[0], v[1], 0.0])
+    return np.concatenate([v, np.zeros_like(v[..., 0:1])], axis=-1)
+
+
 def rotation(psi: float) -> FloatArray:
     """Rotation body FRD -> earth NED, eq (3). Shape (3, 3); psi in rad, clockwise from north."""
     c, s = math.cos(psi), math.sin(psi)
@@ -28,9 +93,10 @@ def rotation(psi: float) -> FloatArray:
 
 
 def pose_error(eta: ArrayLike, eta_d: ArrayLike) -> FloatArray:
-    """z1 = eta - eta_d with the heading component wrapped to [-pi, pi). Shape (3,), [m, m, rad]."""
+    """z1 = eta - eta_d with the heading component wrapped to [-pi, pi). Shape (..., 3),
+    [m, m, rad]."""
     z1: FloatArray = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
-    z1[2] = wrap_angle(float(z1[2]))
+    z1[..., 2] = wrap_angles(z1[..., 2])
     return z1
 
 

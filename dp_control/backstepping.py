@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
-from dp_common.frames import S_YAW, pose_error, rotation
+from dp_common.frames import heading, mv, pose_error, rotate, rotate_t, skew_t
 from dp_common.validation import (
     matrix3,
     min_eigenvalue,
@@ -67,10 +67,10 @@ class BacksteppingConfig:
 def virtual_control(
     K1: FloatArray, eta: ArrayLike, eta_d: ArrayLike, eta_d_dot: ArrayLike = (0.0, 0.0, 0.0)
 ) -> FloatArray:
-    """Virtual control, eq (13) + feed-forward: phi = R^T (eta_d_dot - K1 z1). Body, (3,)."""
+    """Virtual control, eq (13) + feed-forward: phi = R^T (eta_d_dot - K1 z1). Body, (..., 3)."""
     e = np.asarray(eta, float)
-    v = np.asarray(eta_d_dot, float) - K1 @ pose_error(e, eta_d)
-    return np.asarray(rotation(float(e[2])).T @ v)
+    v = np.asarray(eta_d_dot, float) - mv(K1, pose_error(e, eta_d))
+    return rotate_t(heading(e), v)
 
 
 def virtual_control_rate(
@@ -83,18 +83,16 @@ def virtual_control_rate(
 ) -> FloatArray:
     """phi_dot = r S^T R^T (eta_d_dot - K1 z1) + R^T (eta_d_ddot - K1 (R nu - eta_d_dot)).
 
-    Body frame, shape (3,). With eta_d_dot = eta_d_ddot = 0 this is the derivative of eq (13).
+    Body frame, shape (..., 3). With eta_d_dot = eta_d_ddot = 0 this is the derivative of eq (13).
     """
     e = np.asarray(eta, float)
     n = np.asarray(nu, float)
     ref_dot = np.asarray(eta_d_dot, float)
-    r_t = rotation(float(e[2])).T
+    psi = heading(e)
     z1 = pose_error(e, eta_d)
-    z1_dot = r_t.T @ n - ref_dot
-    return np.asarray(
-        float(n[2]) * (S_YAW.T @ r_t) @ (ref_dot - K1 @ z1)
-        + r_t @ (np.asarray(eta_d_ddot, float) - K1 @ z1_dot)
-    )
+    z1_dot = rotate(psi, n) - ref_dot
+    turning = n[..., 2:3] * skew_t(rotate_t(psi, ref_dot - mv(K1, z1)))
+    return turning + rotate_t(psi, np.asarray(eta_d_ddot, float) - mv(K1, z1_dot))
 
 
 def control_law(
@@ -106,7 +104,7 @@ def control_law(
     eta_d_dot: ArrayLike = (0.0, 0.0, 0.0),
     eta_d_ddot: ArrayLike = (0.0, 0.0, 0.0),
 ) -> FloatArray:
-    """Eq (15) without B^-1: the generalized force demand tau [N, N, N m], shape (3,).
+    """Eq (15) without B^-1: the generalized force demand tau [N, N, N m], shape (..., 3).
 
     Allocation to thrusters (B^-1, limits) is the allocator's job.
     """
@@ -114,7 +112,7 @@ def control_law(
     phi_dot = virtual_control_rate(cfg.K1, eta, n, eta_d, eta_d_dot, eta_d_ddot)
     z2 = velocity_error(cfg, eta, n, eta_d, eta_d_dot)
     m, d = cfg.model.M, cfg.model.D
-    return np.asarray(-cfg.K2 @ z2 + d @ n - np.asarray(d_hat, float) + m @ phi_dot)
+    return np.asarray(-mv(cfg.K2, z2) + mv(d, n) - np.asarray(d_hat, float) + mv(m, phi_dot))
 
 
 def velocity_error(
@@ -124,7 +122,7 @@ def velocity_error(
     eta_d: ArrayLike,
     eta_d_dot: ArrayLike = (0.0, 0.0, 0.0),
 ) -> FloatArray:
-    """z2 = nu - phi, the second backstepping error. Body frame, shape (3,)."""
+    """z2 = nu - phi, the second backstepping error. Body frame, shape (..., 3)."""
     return np.asarray(np.asarray(nu, float) - virtual_control(cfg.K1, eta, eta_d, eta_d_dot))
 
 

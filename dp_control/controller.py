@@ -87,7 +87,8 @@ def controller_step(
             ref = reference_step(cfg.reference, ref, setpoint, dt)
         eta_d, eta_d_dot, eta_d_ddot = ref.eta_d, ref.eta_d_dot, ref.eta_d_ddot
     else:
-        eta_d, eta_d_dot, eta_d_ddot = np.asarray(setpoint, float), np.zeros(3), np.zeros(3)
+        eta_d = np.asarray(setpoint, float)
+        eta_d_dot = eta_d_ddot = np.zeros_like(eta_d)
     weights = state.fuzzy
     if cfg.fuzzy is not None:
         if weights is None:
@@ -98,7 +99,7 @@ def controller_step(
     comp = (
         fz.compensation(cfg.fuzzy, weights, z2)
         if cfg.fuzzy is not None and weights is not None
-        else np.zeros(3)
+        else np.zeros_like(tau)
     )
     out = ControllerOutput(tau - comp, z2, np.asarray(eta_d, float), comp)
     return out, replace(state, fuzzy=weights, reference=ref, last_z2=z2, last_t=t, law=memory)

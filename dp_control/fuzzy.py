@@ -69,16 +69,16 @@ def initial_fuzzy(cfg: FuzzyConfig) -> FuzzyState:
 
 
 def basis(cfg: FuzzyConfig, z2: ArrayLike) -> FloatArray:
-    """xi(e), e = z2 / scale: per axis L Gaussians, concatenated. Shape (3 L,), in (0, 1]."""
+    """xi(e), e = z2 / scale: per axis L Gaussians, concatenated. Shape (..., 3 L), in (0, 1]."""
     e = np.asarray(z2, float) / cfg.scale
-    return np.asarray(
-        np.exp(-((e[:, None] - cfg.centers[None, :]) ** 2) / (2.0 * cfg.width**2)).reshape(-1)
-    )
+    g = np.exp(-((e[..., :, None] - cfg.centers) ** 2) / (2.0 * cfg.width**2))
+    return np.asarray(g.reshape((*e.shape[:-1], -1)))
 
 
 def compensation(cfg: FuzzyConfig, state: FuzzyState, z2: ArrayLike) -> FloatArray:
     """omega_hat^T xi(z2) + eps_hat: the estimate of B Delta_tau subtracted in eq (27)."""
-    return np.asarray(state.omega.T @ basis(cfg, z2) + state.eps)
+    xi = basis(cfg, z2)
+    return np.asarray((xi[..., None, :] @ state.omega)[..., 0, :] + state.eps)
 
 
 def update(cfg: FuzzyConfig, state: FuzzyState, z2: ArrayLike, dt: float) -> FuzzyState:
@@ -87,6 +87,6 @@ def update(cfg: FuzzyConfig, state: FuzzyState, z2: ArrayLike, dt: float) -> Fuz
     xi = basis(cfg, z)
     a = np.exp(-cfg.gamma_omega * cfg.K3 * dt)
     b = np.exp(-cfg.gamma_eps * cfg.K4 * dt)
-    omega = a * state.omega + (1.0 - a) / cfg.K3 * np.outer(xi, z)
+    omega = a * state.omega + (1.0 - a) / cfg.K3 * (xi[..., :, None] * z[..., None, :])
     eps = b * state.eps + (1.0 - b) / cfg.K4 * z
     return FuzzyState(omega, eps)

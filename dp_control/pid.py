@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
-from dp_common.frames import pose_error, rotation
+from dp_common.frames import heading, mv, pose_error, rotate_t
 from dp_common.validation import vector
 from dp_common.vessel import VesselModel
 
@@ -80,16 +80,16 @@ class PidConfig:
         sample). memory: the integral of e so far (None at the first sample); dt [s]."""
         e_arr = np.asarray(eta, float)
         e = pose_error(e_arr, eta_d)
-        z = np.zeros(3) if memory is None else np.asarray(memory, float)
+        z = np.zeros_like(e) if memory is None else np.asarray(memory, float)
         if dt is not None and dt > 0.0:
             z = z + e * dt
         cap = self.integral_limit / self.Ki
         z = np.clip(z, -cap, cap)
-        r_t = rotation(float(e_arr[2])).T
-        velocity_error = np.asarray(nu, float) - r_t @ np.asarray(eta_d_dot, float)
+        psi = heading(e_arr)
+        velocity_error = np.asarray(nu, float) - rotate_t(psi, np.asarray(eta_d_dot, float))
         tau = (
-            -r_t @ (self.Kp * e + self.Ki * z)
+            -rotate_t(psi, self.Kp * e + self.Ki * z)
             - self.Kd * velocity_error
-            + self.model.M @ (r_t @ np.asarray(eta_d_ddot, float))
+            + mv(self.model.M, rotate_t(psi, np.asarray(eta_d_ddot, float)))
         )
         return np.asarray(tau), np.asarray(velocity_error), z

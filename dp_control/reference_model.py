@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
-from dp_common.frames import wrap_angle
+from dp_common.frames import wrap_angles
 from dp_common.validation import vector
 
 
@@ -68,7 +68,7 @@ def reference_step(
     h = dt / n
     for _ in range(n):
         err = r - x
-        err[2] = wrap_angle(float(err[2]))
+        err[..., 2] = wrap_angles(err[..., 2])
         jerk = w**3 * err - k * w**2 * v - k * w * a
         a = np.clip(a + h * jerk, -cfg.a_max, cfg.a_max)
         v = np.clip(v + h * a, -cfg.v_max, cfg.v_max)

@@ -287,7 +287,12 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         outcome = run_campaign(
-            campaign, out, args.scheduler, args.workers, timeout_s=args.connect_timeout
+            campaign,
+            out,
+            args.scheduler,
+            args.workers,
+            timeout_s=args.connect_timeout,
+            batch=args.batch,
         )
     except KeyboardInterrupt:
         stored = len(list((out / "cells").glob("*.json"))) if (out / "cells").exists() else 0
@@ -412,6 +417,40 @@ def cmd_baselines(args: argparse.Namespace) -> int:
     if failed:
         print(f"runs that failed: {failed}", file=sys.stderr)
         return 1
+    return 0
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        sizes = []
+    if not sizes or min(sizes) < 1:
+        raise ValueError(f"--sizes: comma-separated batch sizes >= 1, got {text!r}")
+    return sizes
+
+
+def cmd_bench_ensemble(args: argparse.Namespace) -> int:
+    from dp_hil.sim.bench import benchmark, breakdown, breakdown_table, table
+
+    sizes = _sizes(args.sizes)
+    if not args.duration > 0:
+        raise ValueError(f"--duration must be > 0 s, got {args.duration!r}")
+    paths = [Path(p) for p in args.scenario]
+    for p in paths:
+        load_scenario(p)  # bad input fails before anything is timed
+    rows = []
+    for p in paths:
+        rows.append(benchmark(p, sizes, args.duration))
+        print(f"  done {p.stem}", file=sys.stderr, flush=True)
+    text = table(rows, sizes)
+    if not args.no_breakdown:
+        for p in paths:
+            shares = breakdown(p, sizes[-1], min(args.duration, 5.0))
+            text += "\n\n" + breakdown_table(p.stem, sizes[-1], shares)
+    print(text)
+    if args.json is not None:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n")
     return 0
 
 
@@ -543,6 +582,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_camp.add_argument(
         "--graph", default=None, help="re-run CELL (index or key) through the graph"
     )
+    p_camp.add_argument(
+        "--batch",
+        type=int,
+        default=16,
+        help="cells of a group (alike but the seed) per ensemble task (default 16; 1: one by one)",
+    )
     p_camp.add_argument("--domain-id", type=int, default=None)
     p_camp.add_argument(
         "--connect-timeout", type=float, default=10.0, help="to reach --scheduler [s]"
@@ -585,6 +630,21 @@ def build_parser() -> argparse.ArgumentParser:
     p_base.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority (realtime)")
     p_base.add_argument("--out", type=Path, default=None)
     p_base.set_defaults(func=cmd_baselines)
+    p_ens = sub.add_parser(
+        "bench-ensemble",
+        help="vessel-steps/s of the single loop and of the ensemble loop (N vessels at once)",
+    )
+    p_ens.add_argument(
+        "scenario",
+        nargs="*",
+        default=["config/scenarios/paper.yaml", "config/scenarios/sea_moderate.yaml"],
+        help="scenario YAMLs (default: paper and sea_moderate)",
+    )
+    p_ens.add_argument("--sizes", default="1,16,256", help="batch sizes (default 1,16,256)")
+    p_ens.add_argument("--duration", type=float, default=10.0, help="simulated s per run")
+    p_ens.add_argument("--no-breakdown", action="store_true", help="skip the profile")
+    p_ens.add_argument("--json", type=Path, default=None, help="write the figures as JSON")
+    p_ens.set_defaults(func=cmd_bench_ensemble)
     p_par = sub.add_parser("params", help="write the nodes' --params-file for a scenario")
     p_par.add_argument("scenario")
     p_par.add_argument("--mode", choices=("lockstep", "realtime"), default="realtime")

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from dp_common.arrays import FloatArray
 from dp_observer.estimator import EstimatorConfig, EstimatorState
@@ -46,7 +46,7 @@ def track(
     """
     n = np.asarray(nu, dtype=float)
     if cfg is None:
-        return np.zeros(3), None
+        return np.zeros_like(n), None
     if previous is None:
         q = initial_state(cfg, n)
     else:
@@ -78,18 +78,20 @@ def navigate(
     nu_m: FloatArray | None,
     thrust: ArrayLike | None = None,
     dt: float = 0.0,
+    fix: NDArray[np.bool_] | None = None,
 ) -> tuple[FloatArray, FloatArray, NavigationTrack]:
     """(eta_hat, nu_hat) at the new sample from its measurement (y: position and heading,
-    nu_m: velocity; None where the sample has none) and the thrust over the dt [s] since the
-    previous sample. passthrough: the measurement itself (held between fixes), so with ideal
-    sensors the control side sees exactly the true state."""
-    if previous is None and y is None:
+    nu_m: velocity; None where the sample has none; fix: the members of a batch that have one)
+    and the thrust over the dt [s] since the previous sample. passthrough: the measurement
+    itself (held between fixes), so with ideal sensors the control side sees exactly the true
+    state."""
+    if previous is None and (y is None or (fix is not None and not np.all(fix))):
         raise ValueError("estimator: the first sample has no position fix")
     if cfg.kind == "passthrough":
-        eta = y if y is not None else previous.eta  # type: ignore[union-attr]
         if nu_m is None and previous is None:
             raise ValueError("estimator passthrough: the first sample has no velocity")
-        nu = nu_m if nu_m is not None else previous.nu  # type: ignore[union-attr]
+        eta = _held(y, fix, previous.eta if previous is not None else None)
+        nu = _held(nu_m, fix, previous.nu if previous is not None else None)
         return eta, nu, NavigationTrack(None, eta, nu)
     if previous is None:
         assert y is not None
@@ -98,6 +100,18 @@ def navigate(
         if thrust is None:
             raise ValueError("estimator: the thrust since the previous sample is required")
         assert previous.state is not None
-        state = step_nav(cfg, previous.state, thrust, dt, y, nu_m)
+        state = step_nav(cfg, previous.state, thrust, dt, y, nu_m, fix)
     eta, nu, _ = estimate_nav(state)
     return eta, nu, NavigationTrack(state, eta, nu)
+
+
+def _held(
+    new: FloatArray | None, fix: NDArray[np.bool_] | None, last: FloatArray | None
+) -> FloatArray:
+    """The new measurement where there is one, else the last value."""
+    if new is None:
+        assert last is not None
+        return last
+    if fix is None or last is None:
+        return new
+    return np.asarray(np.where(fix, new, last))

@@ -33,10 +33,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from dp_common.arrays import FloatArray
-from dp_common.frames import rotation, wrap_angle
+from dp_common.frames import heading, mv, rotate, rotate_t, wrap_angles
 from dp_common.validation import vector
 from dp_common.vessel import VesselModel
 
@@ -119,23 +119,30 @@ class EstimatorConfig:
 
 @dataclass(frozen=True, eq=False)
 class EstimatorState:
-    """x = [xi1 (3), xi2 (3), eta_hat (3), b_hat (3), nu_hat (3)]; the measurement of the last
-    sample (y, nu_m), each None without one, injected over the next period."""
+    """x = [xi1 (3), xi2 (3), eta_hat (3), b_hat (3), nu_hat (3)], shape (..., 15); the
+    measurement of the last sample (y, nu_m), each None without one, injected over the next
+    period; fix: for a batch, the members that had one (None: all)."""
 
     x: FloatArray
     y: FloatArray | None
     nu_m: FloatArray | None
+    fix: NDArray[np.bool_] | None = None
 
 
 def initial_state(
     cfg: EstimatorConfig, y: ArrayLike, nu_m: ArrayLike | None = None
 ) -> EstimatorState:
-    """Start at the first fix: eta_hat = y, nu_hat = the measured velocity or 0."""
-    x = np.zeros(15)
-    x[6:9] = vector("first position fix", y, 3)
+    """Start at the first fix: eta_hat = y, nu_hat = the measured velocity or 0 (one vessel:
+    y (3,); a batch: (N, 3))."""
+    first = np.asarray(y, dtype=float)
+    if first.ndim == 1:
+        first = vector("first position fix", y, 3)
+    x = np.zeros((*first.shape[:-1], 15))
+    x[..., 6:9] = first
     if nu_m is not None:
-        x[12:15] = vector("first velocity measurement", nu_m, 3)
-    return EstimatorState(x, x[6:9].copy(), None if nu_m is None else x[12:15].copy())
+        v = np.asarray(nu_m, dtype=float)
+        x[..., 12:15] = vector("first velocity measurement", v, 3) if v.ndim == 1 else v
+    return EstimatorState(x, x[..., 6:9].copy(), None if nu_m is None else x[..., 12:15].copy())
 
 
 def derivative(
@@ -145,29 +152,40 @@ def derivative(
     y: FloatArray | None,
     nu_m: FloatArray | None,
     weight: float,
+    fix: NDArray[np.bool_] | None = None,
 ) -> FloatArray:
-    """The observer's right-hand side with the measurement y (None: no injection)."""
-    xi1, xi2, eta, b, nu = x[0:3], x[3:6], x[6:9], x[9:12], x[12:15]
+    """The observer's right-hand side with the measurement y (None: no injection; fix: the
+    batch members that have one)."""
+    xi1, xi2, eta, b, nu = x[..., 0:3], x[..., 3:6], x[..., 6:9], x[..., 9:12], x[..., 12:15]
     w0, lam = cfg.omega0, cfg.wave_damping
     if y is None:
-        e = np.zeros(3)
+        e = np.zeros_like(eta)
     else:
-        e = weight * (y - eta - (xi2 if cfg.wave_filter else 0.0))
-        e[2] = weight * wrap_angle(float(y[2] - eta[2] - (xi2[2] if cfg.wave_filter else 0.0)))
-    r = rotation(float(eta[2]))
-    dx = np.empty(15)
+        e = y - eta - xi2 if cfg.wave_filter else y - eta
+        e[..., 2] = wrap_angles(e[..., 2])
+        e = weight * e
+        if fix is not None:
+            e = np.where(fix, e, 0.0)
+    psi = heading(eta)
     if cfg.wave_filter:
-        dx[0:3] = xi2 + cfg.K11 * e
-        dx[3:6] = -(w0**2) * xi1 - 2.0 * lam * w0 * xi2 + cfg.K12 * e
+        d_xi1 = xi2 + cfg.K11 * e
+        d_xi2 = -(w0**2) * xi1 - 2.0 * lam * w0 * xi2 + cfg.K12 * e
     else:
-        dx[0:6] = 0.0
-    dx[6:9] = r @ nu + cfg.K2 * e
-    dx[9:12] = -b / cfg.bias_T + cfg.K3 * e
-    force = -cfg.model.D @ nu + r.T @ b + tau + r.T @ (cfg.K4 * e)
+        d_xi1 = d_xi2 = np.zeros_like(eta)
+    force = -mv(cfg.model.D, nu) + rotate_t(psi, b + cfg.K4 * e) + tau
     if nu_m is not None:
-        force = force + weight * cfg.K5 * (nu_m - nu)
-    dx[12:15] = cfg.model.M_inv @ force
-    return dx
+        correction = weight * cfg.K5 * (nu_m - nu)
+        force = force + (correction if fix is None else np.where(fix, correction, 0.0))
+    return np.concatenate(
+        [
+            d_xi1,
+            d_xi2,
+            rotate(psi, nu) + cfg.K2 * e,
+            -b / cfg.bias_T + cfg.K3 * e,
+            mv(cfg.model.M_inv, force),
+        ],
+        axis=-1,
+    )
 
 
 def step(
@@ -177,25 +195,29 @@ def step(
     dt: float,
     y: FloatArray | None,
     nu_m: FloatArray | None = None,
+    fix: NDArray[np.bool_] | None = None,
 ) -> EstimatorState:
     """Advance over one period [t_k-1, t_k] with the thrust tau of that period; y, nu_m: the
-    measurement of sample k (None: none), kept for the next period."""
+    measurement of sample k (None: none; fix: the batch members that have one), kept for the
+    next period."""
     t = np.asarray(tau, dtype=float)
     x = state.x
     h = dt / cfg.substeps
     weight = float(cfg.every)
+    y0, v0, f0 = state.y, state.nu_m, state.fix
     for _ in range(cfg.substeps):
-        k1 = derivative(cfg, x, t, state.y, state.nu_m, weight)
-        k2 = derivative(cfg, x + 0.5 * h * k1, t, state.y, state.nu_m, weight)
-        k3 = derivative(cfg, x + 0.5 * h * k2, t, state.y, state.nu_m, weight)
-        k4 = derivative(cfg, x + h * k3, t, state.y, state.nu_m, weight)
+        k1 = derivative(cfg, x, t, y0, v0, weight, f0)
+        k2 = derivative(cfg, x + 0.5 * h * k1, t, y0, v0, weight, f0)
+        k3 = derivative(cfg, x + 0.5 * h * k2, t, y0, v0, weight, f0)
+        k4 = derivative(cfg, x + h * k3, t, y0, v0, weight, f0)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return EstimatorState(x, y, nu_m)
+    return EstimatorState(x, y, nu_m, fix)
 
 
 def estimate(state: EstimatorState) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(eta_hat, nu_hat, the wave-frequency motion estimate eta_w_hat)."""
-    return state.x[6:9].copy(), state.x[12:15].copy(), state.x[3:6].copy()
+    x = state.x
+    return x[..., 6:9].copy(), x[..., 12:15].copy(), x[..., 3:6].copy()
 
 
 def linear_error_matrix(cfg: EstimatorConfig, eps: float = 1e-7) -> FloatArray:

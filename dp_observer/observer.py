@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
+from dp_common.frames import mv
 from dp_common.validation import matrix3, require_min_eigenvalue, require_positive_definite
 from dp_common.vessel import VesselModel
 
@@ -75,12 +76,12 @@ def initial_state(
     cfg: ObserverConfig, nu0: ArrayLike, d_hat0: ArrayLike = (0.0, 0.0, 0.0)
 ) -> ObserverState:
     """q0 chosen so that the first estimate equals d_hat0 (zero: no prior knowledge)."""
-    return ObserverState(np.asarray(d_hat0, float) - cfg.K0 @ cfg.model.M @ np.asarray(nu0, float))
+    return ObserverState(np.asarray(d_hat0, float) - mv(cfg.K0 @ cfg.model.M, nu0))
 
 
 def estimate(cfg: ObserverConfig, state: ObserverState, nu: ArrayLike) -> FloatArray:
     """Eq (7): d_hat = q + K0 M nu. Body frame, shape (3,), [N, N, N m]."""
-    return np.asarray(state.q + cfg.K0 @ cfg.model.M @ np.asarray(nu, float))
+    return np.asarray(state.q + mv(cfg.K0 @ cfg.model.M, nu))
 
 
 def propagate(
@@ -98,7 +99,7 @@ def propagate(
     """
     k0m_minus_d = cfg.K0 @ cfg.model.M - cfg.model.D
     t = np.asarray(tau, float)
-    v0 = k0m_minus_d @ np.asarray(nu, float) + t
-    v1 = k0m_minus_d @ np.asarray(nu_next, float) + t
+    v0 = mv(k0m_minus_d, nu) + t
+    v1 = mv(k0m_minus_d, nu_next) + t
     phi, step_gain, ramp_gain = cfg.gains(dt)
-    return ObserverState(phi @ state.q - step_gain @ v0 - ramp_gain @ (v1 - v0))
+    return ObserverState(mv(phi, state.q) - mv(step_gain, v0) - mv(ramp_gain, v1 - v0))

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
-from dp_common.frames import rotation
+from dp_common.frames import heading, mv, planar, rotate, rotate_t
 from dp_common.vessel import VesselModel
 
 
@@ -22,15 +22,15 @@ def derivatives(
     model: VesselModel,
     current: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Right-hand side of eq (1)-(2). Returns (eta_dot, nu_dot), each shape (3,).
+    """Right-hand side of eq (1)-(2). Returns (eta_dot, nu_dot), each shape (..., 3).
 
     current: earth-fixed current [m/s north, m/s east]; the damping then acts on the relative
     velocity nu_r = nu - R^T v_c (Fossen 2021, ch. 10), so a free hull drifts with the water.
     """
-    r = rotation(float(eta[2]))
-    eta_dot = r @ nu
-    nu_r = nu if current is None else nu - r.T @ np.array([current[0], current[1], 0.0])
-    nu_dot = model.M_inv @ (tau - model.D @ nu_r + d)
+    psi = heading(eta)
+    eta_dot = rotate(psi, nu)
+    nu_r = nu if current is None else nu - rotate_t(psi, planar(current))
+    nu_dot = mv(model.M_inv, tau - mv(model.D, nu_r) + d)
     return eta_dot, nu_dot
 
 

@@ -7,10 +7,11 @@ An environment model is a frozen config with two pure functions:
 sea_k is what acts over [t_k, t_k + dt]: a body-frame generalized force [N, N, N m] (eq 2's d:
 bias, wind) and the earth-fixed current velocity, which acts through the relative velocity
 nu_r = nu - R(psi)^T v_c in the damping (Fossen 2021, ch. 10; `dp_plant.dynamics`). The state
-carries the processes' values and the step count; random numbers come from a generator seeded by
-(seed, step), so a run is reproducible, every step is a pure function of its inputs, and
-switching one component on or off does not change another's noise. `steady()` is the mean
-force, for the feasibility check (can the thrusters hold it?).
+carries the processes' values and the step count; random numbers are a pure function of (seed,
+step) (`dp_common.noise`), so a run is reproducible, every step is a pure function of its inputs,
+and switching one component on or off does not change another's noise. Every function works on
+one vessel or a batch of them (`dp_common.frames`: vectors (..., 3), scalars (..., 1)).
+`steady()` is the mean force, for the feasibility check (can the thrusters hold it?).
 
 Models (each optional; all zero = the paper's constant d):
 - bias: first-order Gauss-Markov per axis around the constant d, x' = -x / T + w, stationary
@@ -43,11 +44,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from dp_common.arrays import FloatArray
-from dp_common.frames import rotation
+from dp_common.frames import heading, mv, planar, rotate_t
+from dp_common.noise import normals
 from dp_common.validation import vector
 
 # normal draws per step: bias (3), current speed and direction (2), gust (1)
 _DRAWS = 6
+WEATHER_STREAM = 0  # the environment's noise stream (`dp_common.noise`)
 
 
 GRAVITY = 9.81  # [m/s^2]
@@ -82,16 +85,16 @@ class Environment(Protocol):
         self, state: Any, t: float, dt: float, eta: FloatArray, nu: FloatArray
     ) -> tuple[Sea, Any]: ...
 
-    def motion(self, state: Any, t: float, psi: float) -> FloatArray | None: ...
+    def motion(self, state: Any, t: float, psi: Any) -> FloatArray | None: ...
 
     def steady(self, D: FloatArray) -> FloatArray: ...
 
 
-def gauss_markov(x: Any, sigma: Any, T: float, dt: float, w: Any) -> FloatArray:
+def gauss_markov(x: Any, sigma: Any, T: Any, dt: float, w: Any) -> FloatArray:
     """Exact step of x' = -x / T + white noise with stationary std sigma: a x + sigma sqrt(1-a^2) w,
     a = exp(-dt / T); w standard normal. Returns a new array."""
-    a = math.exp(-dt / T)
-    return np.asarray(a * x + sigma * math.sqrt(1.0 - a * a) * w)
+    a = np.exp(-dt / np.asarray(T))
+    return np.asarray(a * x + sigma * np.sqrt(1.0 - a * a) * w)
 
 
 def _non_negative(name: str, value: Any, size: int | None = None) -> Any:
@@ -117,16 +120,16 @@ class Froude:
     def __post_init__(self) -> None:
         _positive("environment.scale", self.scale)
 
-    def length(self, full: float) -> float:
+    def length(self, full: Any) -> Any:
         return full / self.scale
 
-    def area(self, full: float) -> float:
+    def area(self, full: Any) -> Any:
         return full / self.scale**2
 
-    def speed(self, full: float) -> float:
+    def speed(self, full: Any) -> Any:
         return full / math.sqrt(self.scale)
 
-    def time(self, full: float) -> float:
+    def time(self, full: Any) -> Any:
         return full / math.sqrt(self.scale)
 
 
@@ -173,7 +176,7 @@ class Current:
 
     @property
     def on(self) -> bool:
-        return self.speed > 0.0 or self.speed_sigma > 0.0
+        return bool(np.any(self.speed > 0.0) or np.any(self.speed_sigma > 0.0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,22 +206,24 @@ class Wind:
 
     @property
     def on(self) -> bool:
-        return self.speed > 0.0 or self.gust_sigma > 0.0
+        return bool(np.any(self.speed > 0.0) or np.any(self.gust_sigma > 0.0))
 
-    def load(self, speed: float, psi: float, nu: FloatArray, froude: Froude) -> FloatArray:
+    def load(self, speed: Any, psi: Any, nu: FloatArray, froude: Froude) -> FloatArray:
         """Wind force on the model [N, N, N m] (body frame) for a wind of `speed` [m/s, model
-        scale]; areas and length scaled to the model."""
-        u_w, v_w = speed * math.cos(self.direction - psi), speed * math.sin(self.direction - psi)
-        u_rw, v_rw = float(nu[0]) - u_w, float(nu[1]) - v_w
-        gamma = -math.atan2(v_rw, u_rw)
+        scale]; areas and length scaled to the model. speed, psi: (..., 1), nu: (..., 3)."""
+        rel = self.direction - np.asarray(psi)
+        u_rw = nu[..., 0:1] - speed * np.cos(rel)
+        v_rw = nu[..., 1:2] - speed * np.sin(rel)
+        gamma = -np.arctan2(v_rw, u_rw)
         q = 0.5 * self.air_density * (u_rw * u_rw + v_rw * v_rw)
         a_f, a_l = froude.area(self.frontal_area), froude.area(self.lateral_area)
-        return np.array(
+        return np.concatenate(
             [
-                -self.c_x * math.cos(gamma) * q * a_f,
-                self.c_y * math.sin(gamma) * q * a_l,
-                self.c_n * math.sin(2.0 * gamma) * q * a_l * froude.length(self.length),
-            ]
+                -self.c_x * np.cos(gamma) * q * a_f,
+                self.c_y * np.sin(gamma) * q * a_l,
+                self.c_n * np.sin(2.0 * gamma) * q * a_l * froude.length(self.length),
+            ],
+            axis=-1,
         )
 
 
@@ -284,7 +289,7 @@ class Waves:
 
     @property
     def on(self) -> bool:
-        return self.hs > 0.0
+        return bool(np.any(self.hs > 0.0))
 
     def model_spectrum(self, omega: FloatArray, froude: Froude) -> FloatArray:
         """The target spectrum at model scale, S_m(w_m) [m^2 s/rad]: zeta / s, w x sqrt(s), so
@@ -329,63 +334,70 @@ class WaveField:
     beam: float
     waves: Waves
 
-    def envelope(self, t: float) -> complex:
-        """Z(t) = sum a_i exp(j (w_i t + phase_i)): elevation Re Z, drift from |Z|^2 / 2."""
-        return complex(np.sum(self.amplitude * np.exp(1j * (self.omega * t + self.phase))))
+    def envelope(self, t: float) -> tuple[FloatArray, FloatArray]:
+        """Z(t) = sum a_i exp(j (w_i t + phase_i)) as (Re Z, Im Z), each (..., 1): the elevation
+        is Re Z, the drift comes from |Z|^2 / 2."""
+        phase = self.omega * t + self.phase
+        return (
+            np.sum(self.amplitude * np.cos(phase), axis=-1, keepdims=True),
+            np.sum(self.amplitude * np.sin(phase), axis=-1, keepdims=True),
+        )
 
     def elevation(self, t: FloatArray) -> FloatArray:
-        """zeta(t) [m] at the reference point, for an array of times."""
+        """zeta(t) [m] at the reference point, for an array of times (one field)."""
         tt = np.asarray(t, dtype=float)[..., None]
         return np.asarray(np.sum(self.amplitude * np.cos(self.omega * tt + self.phase), axis=-1))
 
-    def motion(self, t: float, psi: float) -> FloatArray:
+    def motion(self, t: float, psi: Any) -> FloatArray:
         """First-order motion [m, m, rad]: surge and sway follow the horizontal particle
         displacement (amplitude a, a quarter period ahead of the elevation), averaged over the
         hull's length along the wave direction (sinc(k L cos b / 2)); yaw follows the rotation of
-        that displacement field along the hull, k a sin b cos b, with the same averaging."""
-        b = self.waves.direction - psi
-        avg = np.sinc(self.k * self.length * math.cos(b) / (2.0 * math.pi))
-        s = np.sum(self.amplitude * avg * np.sin(self.omega * t + self.phase))
-        yaw = np.sum(self.k * self.amplitude * avg * np.cos(self.omega * t + self.phase))
-        heading = self.waves.direction
-        return np.array(
-            [
-                float(s) * math.cos(heading),
-                float(s) * math.sin(heading),
-                float(yaw) * math.sin(b) * math.cos(b),
-            ]
+        that displacement field along the hull, k a sin b cos b, with the same averaging.
+        psi (..., 1); returns (..., 3)."""
+        b = self.waves.direction - np.asarray(psi)
+        avg = self.amplitude * np.sinc(self.k * (self.length / (2.0 * math.pi)) * np.cos(b))
+        phase = self.omega * t + self.phase
+        s = np.sum(avg * np.sin(phase), axis=-1, keepdims=True)
+        yaw = np.sum(self.k * avg * np.cos(phase), axis=-1, keepdims=True)
+        towards = self.waves.direction
+        return np.concatenate(
+            [s * np.cos(towards), s * np.sin(towards), yaw * np.sin(b) * np.cos(b)], axis=-1
         )
 
-    def drift(self, t: float, psi: float) -> FloatArray:
+    def drift(self, t: float, psi: Any) -> FloatArray:
         """Mean and slowly varying drift force [N, N, N m], body frame (Newman): the drift
         coefficients times |Z(t)|^2 / 2."""
-        z = self.envelope(t)
-        return self.drift_of(0.5 * (z.real**2 + z.imag**2), psi)
+        re, im = self.envelope(t)
+        return self.drift_of(0.5 * (re * re + im * im), psi)
 
-    def mean_drift(self, psi: float) -> FloatArray:
+    def mean_drift(self, psi: Any) -> FloatArray:
         """The drift's mean: |Z|^2 / 2 averages to m0 = sum a_i^2 / 2."""
-        return self.drift_of(0.5 * float(np.sum(self.amplitude**2)), psi)
+        return self.drift_of(0.5 * np.sum(self.amplitude**2, axis=-1, keepdims=True), psi)
 
-    def drift_of(self, level: float, psi: float) -> FloatArray:
+    def drift_of(self, level: Any, psi: Any) -> FloatArray:
         """rho g level [c_x B cos b, c_y L sin b, c_n L^2 sin 2b], b the relative direction."""
-        b = self.waves.direction - psi
+        b = self.waves.direction - np.asarray(psi)
         w = self.waves
         q = WATER_DENSITY * GRAVITY * level
-        return np.array(
+        return np.concatenate(
             [
-                q * w.c_x * self.beam * math.cos(b),
-                q * w.c_y * self.length * math.sin(b),
-                q * w.c_n * self.length**2 * math.sin(2.0 * b),
-            ]
+                q * w.c_x * self.beam * np.cos(b),
+                q * w.c_y * self.length * np.sin(b),
+                q * w.c_n * self.length**2 * np.sin(2.0 * b),
+            ],
+            axis=-1,
         )
 
 
 @dataclass(frozen=True, eq=False)
 class WeatherState:
+    """Step count; the processes' deviations: bias (..., 3), current speed and direction
+    (..., 2), gust (..., 1)."""
+
     k: int
-    bias: FloatArray  # (3,) deviation from d
-    current: FloatArray  # (2,) deviations of speed [m/s] and direction [rad]
-    gust: float
+    bias: FloatArray  # deviation from d
+    current: FloatArray  # deviations of speed [m/s] and direction [rad]
+    gust: FloatArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -407,93 +419,95 @@ class Weather:
         sigmas = (self.current.speed_sigma, self.current.direction_sigma, self.wind.gust_sigma)
         object.__setattr__(self, "random", bool(np.any(self.bias.sigma > 0) or any(sigmas)))
 
-    @staticmethod
-    def _noise(seed: int, k: int) -> FloatArray:
-        return np.random.default_rng((seed, k)).standard_normal(_DRAWS)
-
-    def initial(self, seed: int) -> tuple[int, WeatherState, WaveField | None]:
+    def initial(self, seed: Any) -> tuple[Any, WeatherState, WaveField | None]:
         """Every process starts from its stationary distribution (a draw), at step 0; the wave
         field is drawn once from the seed."""
-        w = self._noise(seed, 0)
+        w = normals(seed, 0, WEATHER_STREAM, _DRAWS)
         f = self.froude
         return (
             seed,
             WeatherState(
                 0,
-                self.bias.sigma * w[:3],
-                np.array(
-                    [f.speed(self.current.speed_sigma) * w[3], self.current.direction_sigma * w[4]]
+                self.bias.sigma * w[..., :3],
+                np.concatenate(
+                    [
+                        f.speed(self.current.speed_sigma) * w[..., 3:4],
+                        self.current.direction_sigma * w[..., 4:5],
+                    ],
+                    axis=-1,
                 ),
-                f.speed(self.wind.gust_sigma) * float(w[5]),
+                f.speed(self.wind.gust_sigma) * w[..., 5:6],
             ),
             self.waves.field(seed, f) if self.waves.on else None,
         )
 
     def step(
         self,
-        state: tuple[int, WeatherState, WaveField | None],
+        state: tuple[Any, WeatherState, WaveField | None],
         t: float,
         dt: float,
         eta: FloatArray,
         nu: FloatArray,
-    ) -> tuple[Sea, tuple[int, WeatherState, WaveField | None]]:
+    ) -> tuple[Sea, tuple[Any, WeatherState, WaveField | None]]:
         seed, s, waves = state
-        psi = float(eta[2])
+        psi = heading(eta)
         bias = self.d + s.bias
         force = bias
         parts: dict[str, FloatArray] = {"bias": bias}
         cur, wind, f = self.current, self.wind, self.froude
         current = None
         if cur.on:  # model-scale speed, deviations already at model scale
-            speed = min(max(f.speed(cur.speed) + float(s.current[0]), 0.0), f.speed(cur.max_speed))
-            heading = cur.direction + float(s.current[1])
-            current = np.array([speed * math.cos(heading), speed * math.sin(heading)])
-            parts["current"] = np.concatenate([np.full(3, np.nan), current])  # load: the plant's
+            speed = np.clip(f.speed(cur.speed) + s.current[..., 0:1], 0.0, f.speed(cur.max_speed))
+            towards = cur.direction + s.current[..., 1:2]
+            current = np.concatenate([speed * np.cos(towards), speed * np.sin(towards)], axis=-1)
+            # the load is the plant's (it needs the damping)
+            nan = np.full((*speed.shape[:-1], 3), np.nan)
+            parts["current"] = np.concatenate([nan, current], axis=-1)
         if wind.on:
-            speed = max(f.speed(wind.speed) + s.gust, 0.0)
+            speed = np.maximum(f.speed(wind.speed) + s.gust, 0.0)
             load = wind.load(speed, psi, nu, f)
             force = force + load
-            parts["wind"] = np.concatenate([load, [speed, wind.direction]])
+            parts["wind"] = np.concatenate(
+                [load, speed, np.broadcast_to(wind.direction, speed.shape)], axis=-1
+            )
         if waves is not None:
-            drift = waves.drift(t, psi)
+            re, im = waves.envelope(t)
+            drift = waves.drift_of(0.5 * (re * re + im * im), psi)
             force = force + drift
-            zeta = float(waves.elevation(np.array(t)))
             # the motion at t is the plant state's (`PlantState.motion`), computed once
-            parts["waves"] = np.concatenate([drift, [zeta], np.full(3, np.nan)])
+            parts["waves"] = np.concatenate([drift, re, np.full_like(drift, np.nan)], axis=-1)
         sea = Sea(np.asarray(force), current, parts)
         if not self.random:  # all deterministic: no generator to draw from
             return sea, (seed, replace(s, k=s.k + 1), waves)
-        w = self._noise(seed, s.k + 1)
-
+        w = normals(seed, s.k + 1, WEATHER_STREAM, _DRAWS)
         nxt = WeatherState(
             s.k + 1,
-            gauss_markov(s.bias, self.bias.sigma, self.bias.T, dt, w[:3]),
-            np.array(
+            gauss_markov(s.bias, self.bias.sigma, self.bias.T, dt, w[..., :3]),
+            np.concatenate(
                 [
-                    float(
-                        gauss_markov(
-                            s.current[0], f.speed(cur.speed_sigma), f.time(cur.speed_T), dt, w[3]
-                        )
+                    gauss_markov(
+                        s.current[..., 0:1],
+                        f.speed(cur.speed_sigma),
+                        f.time(cur.speed_T),
+                        dt,
+                        w[..., 3:4],
                     ),
-                    float(
-                        gauss_markov(
-                            s.current[1], cur.direction_sigma, f.time(cur.direction_T), dt, w[4]
-                        )
+                    gauss_markov(
+                        s.current[..., 1:2],
+                        cur.direction_sigma,
+                        f.time(cur.direction_T),
+                        dt,
+                        w[..., 4:5],
                     ),
-                ]
+                ],
+                axis=-1,
             ),
-            float(
-                gauss_markov(
-                    np.asarray(s.gust), f.speed(wind.gust_sigma), f.time(wind.gust_T), dt, w[5]
-                )
-            ),
+            gauss_markov(s.gust, f.speed(wind.gust_sigma), f.time(wind.gust_T), dt, w[..., 5:6]),
         )
         return sea, (seed, nxt, waves)
 
     @staticmethod
-    def motion(
-        state: tuple[int, WeatherState, WaveField | None], t: float, psi: float
-    ) -> FloatArray | None:
+    def motion(state: tuple[Any, WeatherState, WaveField | None], t: float, psi: Any) -> Any:
         """The wave-frequency motion [m, m, rad] at time t, or None without waves."""
         waves = state[2]
         return None if waves is None else waves.motion(t, psi)
@@ -517,17 +531,22 @@ class Weather:
 
 
 def parts_vector(parts: dict[str, FloatArray]) -> FloatArray:
-    """The truth topic's values in PART_NAMES order; NaN for a component that is off."""
+    """The truth topic's values in PART_NAMES order (..., len(PART_NAMES)); NaN for a component
+    that is off."""
+    lead = np.broadcast_shapes(*(np.shape(v)[:-1] for v in parts.values()))
     return np.concatenate(
         [
-            np.asarray(parts[c], float) if c in parts else np.full(len(v), np.nan)
+            np.broadcast_to(np.asarray(parts[c], float), (*lead, len(v)))
+            if c in parts
+            else np.full((*lead, len(v)), np.nan)
             for c, v in PARTS.items()
-        ]
+        ],
+        axis=-1,
     )
 
 
-def current_load(D: FloatArray | None, psi: float, current: FloatArray | None) -> FloatArray:
+def current_load(D: FloatArray | None, psi: Any, current: FloatArray | None) -> FloatArray:
     """The generalized force of a current on a hull at rest: D R(psi)^T v_c [N, N, N m]."""
     if current is None or D is None:
         return np.zeros(3)
-    return np.asarray(D @ (rotation(psi).T @ np.array([current[0], current[1], 0.0])))
+    return mv(D, rotate_t(psi, planar(current)))

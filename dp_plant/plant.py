@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
+from dp_common.frames import heading, mv
 from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
 from dp_common.validation import vector
 from dp_common.vessel import VesselModel
@@ -81,16 +82,18 @@ def initial_state(
     eta = vector("initial eta", eta0, 3)
     env = cfg.environment.initial(seed)
     return PlantState(
-        eta, vector("initial nu", nu0, 3), env, cfg.environment.motion(env, 0.0, eta[2])
+        eta, vector("initial nu", nu0, 3), env, cfg.environment.motion(env, 0.0, heading(eta))
     )
 
 
 def plant_step(
     cfg: PlantConfig, state: PlantState, u_command: ArrayLike, t: float, dt: float
 ) -> PlantStep:
-    """Apply the zero-order-held thruster command over [t, t + dt] and integrate eq (1)-(2)."""
+    """Apply the zero-order-held thruster command over [t, t + dt] and integrate eq (1)-(2).
+
+    One vessel (u (n,), state vectors (3,)) or a batch of them (u (N, n), states (N, 3))."""
     u = np.asarray(u_command, dtype=float)
-    if u.shape != cfg.limits.shape:
+    if u.shape[-1:] != cfg.limits.shape[-1:] or u.ndim > 2:
         raise ValueError(
             f"thruster command: expected {cfg.limits.size} forces {cfg.thruster_names}, "
             f"got shape {u.shape}"
@@ -98,7 +101,7 @@ def plant_step(
     if not np.all(np.isfinite(u)):
         raise ValueError(f"thruster command must be finite, got {u.tolist()}")
     u_applied = saturate(u, cfg.limits)
-    tau_applied = cfg.B @ u_applied
+    tau_applied = mv(cfg.B, u_applied)
     sea, env = cfg.environment.step(state.environment, t, dt, state.eta, state.nu)
     eta, nu = rk4_step(
         state.eta, state.nu, tau_applied, sea.force, cfg.model, dt, cfg.substeps, sea.current
@@ -106,12 +109,13 @@ def plant_step(
     d = sea.force
     parts = sea.parts
     if sea.current is not None:  # the lumped disturbance the observer is to estimate
-        load = current_load(cfg.model.D, float(state.eta[2]), sea.current)
+        load = current_load(cfg.model.D, heading(state.eta), sea.current)
         d = d + load
-        parts = {**parts, "current": np.concatenate([load, sea.current])}
+        parts = {**parts, "current": np.concatenate([load, sea.current], axis=-1)}
     if state.motion is not None and "waves" in parts:
-        parts = {**parts, "waves": np.concatenate([parts["waves"][:4], state.motion])}
-    motion = cfg.environment.motion(env, t + dt, float(eta[2]))
+        waves = np.concatenate([parts["waves"][..., :4], state.motion], axis=-1)
+        parts = {**parts, "waves": waves}
+    motion = cfg.environment.motion(env, t + dt, heading(eta))
     return PlantStep(
         PlantState(eta, nu, env, motion), u_applied, tau_applied, d, parts_vector(parts)
     )

@@ -6,34 +6,42 @@ rate divides the plant's), with white Gaussian noise, a constant bias and, with 
 when asked for. `ideal` sensors are the true state at every sample, no noise: the paper's
 perfect measurements of eta and nu.
 
-The noise of sample k comes from a generator seeded by (seed, k, SENSOR_STREAM), apart from the
-environment's streams, so switching the sensors on does not change the sea. Values are at model
-scale (the sensors are the model ship's), angles in radians.
+The noise of sample k is the draw of (seed, k, SENSOR_STREAM) and its dropout that of (seed, k,
+DROPOUT_STREAM) (`dp_common.noise`), apart from the environment's stream, so switching the
+sensors on does not change the sea. `measure` takes one vessel (seed an int) or a batch (seeds
+an array, states (N, 3)); a batch marks the members without a fix in `Measurement.fix`. Values
+are at model scale (the sensors are the model ship's), angles in radians.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from dp_common.arrays import FloatArray
-from dp_common.frames import wrap_angle
+from dp_common.frames import wrap_angles
+from dp_common.noise import normals, uniforms
 from dp_common.validation import vector
 
 SENSOR_STREAM = 0x5E5
+DROPOUT_STREAM = 0x5E6
 
 
 @dataclass(frozen=True, eq=False)
 class Measurement:
     """One sample of the sensor interface: eta [m, m, rad] or None (no fix this sample), nu
     [m/s, m/s, rad/s] or None (no velocity sensor or no fix), and their noise std (the
-    covariance the message states)."""
+    covariance the message states); fix: for a batch, which members have a fix (N, 1) (None:
+    all that have eta)."""
 
     eta: FloatArray | None
     nu: FloatArray | None
     eta_std: FloatArray
     nu_std: FloatArray
+    fix: NDArray[np.bool_] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,18 +79,23 @@ class SensorConfig:
         return k % self.every == 0
 
 
-def measure(cfg: SensorConfig, seed: int, k: int, eta: FloatArray, nu: FloatArray) -> Measurement:
+def measure(cfg: SensorConfig, seed: Any, k: int, eta: FloatArray, nu: FloatArray) -> Measurement:
     """The sensor interface at plant sample k for the true pose eta and velocity nu."""
     if cfg.ideal:
         return Measurement(eta, nu, cfg.noise_std, cfg.velocity_std)
     none = Measurement(None, None, cfg.noise_std, cfg.velocity_std)
     if not cfg.sampled(k):
         return none
-    rng = np.random.default_rng((seed, k, SENSOR_STREAM))
-    w = rng.standard_normal(6)
-    if cfg.dropout > 0.0 and k > 0 and rng.uniform() < cfg.dropout:  # the first fix is there
-        return none
-    y = np.asarray(eta + cfg.bias + cfg.noise_std * w[:3], dtype=float)
-    y[2] = wrap_angle(float(y[2]))  # a compass gives its heading in (-pi, pi]
-    v = np.asarray(nu + cfg.velocity_std * w[3:], dtype=float) if cfg.velocity else None
-    return Measurement(y, v, cfg.noise_std, cfg.velocity_std)
+    fix = None
+    if cfg.dropout > 0.0 and k > 0:  # the first fix is always there
+        kept = uniforms(seed, k, DROPOUT_STREAM, 1) >= cfg.dropout
+        if np.ndim(seed) == 0:
+            if not kept[0]:
+                return none
+        else:
+            fix = kept
+    w = normals(seed, k, SENSOR_STREAM, 6)
+    y = np.asarray(eta + cfg.bias + cfg.noise_std * w[..., :3], dtype=float)
+    y[..., 2] = wrap_angles(y[..., 2])  # a compass gives its heading in (-pi, pi]
+    v = np.asarray(nu + cfg.velocity_std * w[..., 3:], dtype=float) if cfg.velocity else None
+    return Measurement(y, v, cfg.noise_std, cfg.velocity_std, fix)

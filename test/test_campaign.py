@@ -87,15 +87,25 @@ def test_a_cell_that_raises_is_recorded_failed_and_the_others_complete(
     tmp_path: Path, client: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import dp_hil.sim.closed_loop as loop
+    import dp_hil.sim.ensemble as ensemble
 
-    real = loop.simulate
+    real, real_batch = loop.simulate, ensemble.simulate_ensemble
+
+    def bad(scn: Any) -> bool:
+        return "seed" in scn.name and scn.plant.seed == 2 and "pid" in scn.name
 
     def flaky(scn: Any) -> Any:
-        if "seed" in scn.name and scn.plant.seed == 2 and "pid" in scn.name:
+        if bad(scn):
             raise RuntimeError("injected failure")
         return real(scn)
 
+    def flaky_batch(members: Any) -> Any:  # the batch fails, then its cells run one by one
+        if any(bad(m) for m in members):
+            raise RuntimeError("injected failure")
+        return real_batch(members)
+
     monkeypatch.setattr(loop, "simulate", flaky)
+    monkeypatch.setattr(ensemble, "simulate_ensemble", flaky_batch)
     campaign = load_campaign(_write(tmp_path, TINY.replace("name: tiny", "name: seedy")))
     outcome = run_campaign(campaign, tmp_path / "out", client=client, progress=None)
     failed = [r for r in outcome.stored.values() if not r["ok"]]
@@ -104,6 +114,19 @@ def test_a_cell_that_raises_is_recorded_failed_and_the_others_complete(
     assert all(r["error"] == "RuntimeError: injected failure" for r in failed)
     record = json.loads((tmp_path / "out" / "cells" / f"{failed[0]['key']}.json").read_text())
     assert record["ok"] is False and "injected failure" in record["traceback"]
+
+
+def test_batched_cells_equal_cells_run_one_by_one(tmp_path: Path, client: Any) -> None:
+    campaign = load_campaign(_write(tmp_path, TINY))
+    one = run_campaign(campaign, tmp_path / "one", client=client, progress=None, batch=1)
+    batched = run_campaign(campaign, tmp_path / "all", client=client, progress=None)
+    assert {r.get("batch") for r in batched.stored.values()} == {2}  # the two seeds together
+    assert "batch" not in next(iter(one.stored.values()))
+    for key, record in one.stored.items():
+        other = batched.stored[key]["metrics"]
+        for name, value in record["metrics"].items():
+            if isinstance(value, float):
+                assert other[name] == pytest.approx(value, rel=1e-12, abs=1e-12), name
 
 
 def test_interval_of_the_mean_is_students() -> None:

@@ -12,12 +12,14 @@ import pytest
 from dp_hil.campaign.capability import (
     Tolerance,
     capability,
-    direction_limit,
+    direction_limits,
     environment,
+    held,
     sea_of_wind,
 )
 from dp_hil.cli import main
 from dp_hil.scenario.scenario import read_scenario_data, scenario_from_dict
+from dp_hil.sim.closed_loop import simulate
 
 SEA = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "sea_moderate.yaml"
 
@@ -44,8 +46,15 @@ def test_bisection_brackets_the_limit_on_a_dask_cluster() -> None:
 
     data = {**read_scenario_data(SEA), "duration_s": 12.0, "rate_hz": 20.0}
     tol = Tolerance(0.05, 3.0, 5.0)
-    one = direction_limit(data, 90.0, tol, 30.0, 3)
-    assert 0.0 <= one["speed_mps"] < 30.0 and one["runs"] == 4 and not one["capped"]
+    batched = direction_limits(data, [60.0, 90.0], tol, 30.0, 3)
+    for row in batched:  # the ensemble bisection = a bisection of single-vessel runs
+        lo, hi = 0.0, 30.0
+        for _ in range(3):
+            mid = 0.5 * (lo + hi)
+            scn = scenario_from_dict(environment(data, mid, row["from_deg"]))
+            lo, hi = (mid, hi) if held(simulate(scn), scn, tol) else (lo, mid)
+        assert row["speed_mps"] == lo and row["runs"] == 4 and not row["capped"]
+    assert 0.0 < batched[0]["speed_mps"] < 30.0
     with (
         LocalCluster(
             n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0"

@@ -1,6 +1,7 @@
 """DP capability plot (DNV-ST-0111 level-3 kind, time domain): per environment direction, the
 largest wind speed the vessel holds position and heading within tolerance, by bisection over
-time-domain runs of the in-process loop, directions in parallel on Dask.
+time-domain runs of the ensemble loop (the directions of a bisection round as one batch), in
+parallel on Dask.
 
 The environment of a wind speed U [m/s, full scale] comes from one direction (relative to the
 setpoint heading) for wind, waves and current alike (co-linear): the scenario's current speed,
@@ -59,14 +60,12 @@ def environment(data: dict[str, Any], speed: float, from_deg: float) -> dict[str
     )
 
 
-def held(data: dict[str, Any], tol: Tolerance) -> bool:
+def held(run: Any, scn: Any, tol: Tolerance) -> bool:
+    """Position and heading within tolerance over the run after the settling time."""
     from dp_hil.analysis.metrics import errors
-    from dp_hil.sim.closed_loop import simulate
 
-    scn = scenario_from_dict(data)
-    tr = simulate(scn)
-    after = tr.t >= tol.settle_s
-    pos, head = errors(tr, scn.eta_d)
+    after = run.t >= tol.settle_s
+    pos, head = errors(run, scn.eta_d)
     return bool(
         np.all(np.isfinite(pos))
         and pos[after].max() < tol.position_m
@@ -74,25 +73,48 @@ def held(data: dict[str, Any], tol: Tolerance) -> bool:
     )
 
 
-def direction_limit(
-    data: dict[str, Any], from_deg: float, tol: Tolerance, top: float, steps: int
-) -> dict[str, Any]:
-    """Bisection on the wind speed in [0, top] for one direction (a Dask task)."""
+def held_all(cases: list[dict[str, Any]], tol: Tolerance) -> list[bool]:
+    """Which of the cases (scenario data) hold, all through the ensemble loop at once."""
+    from dp_hil.sim.ensemble import simulate_ensemble
+
+    scenarios = [scenario_from_dict(c) for c in cases]
+    runs = simulate_ensemble(scenarios)
+    return [held(run, scn, tol) for run, scn in zip(runs, scenarios, strict=True)]
+
+
+def direction_limits(
+    data: dict[str, Any], directions: list[float], tol: Tolerance, top: float, steps: int
+) -> list[dict[str, Any]]:
+    """Bisection on the wind speed in [0, top] for each direction (one Dask task): every round
+    runs the directions still open as one ensemble, each at its own trial speed."""
     started = time.perf_counter()
-    lo, hi, runs = 0.0, top, 0
-    if held(environment(data, top, from_deg), tol):
-        return {"from_deg": from_deg, "speed_mps": top, "runs": 1, "capped": True,
-                "seconds": time.perf_counter() - started}  # fmt: skip
-    runs += 1
-    for _ in range(steps):
-        mid = 0.5 * (lo + hi)
-        runs += 1
-        if held(environment(data, mid, from_deg), tol):
-            lo = mid
-        else:
-            hi = mid
-    return {"from_deg": from_deg, "speed_mps": lo, "runs": runs, "capped": False,
-            "seconds": time.perf_counter() - started}  # fmt: skip
+    lo = dict.fromkeys(directions, 0.0)
+    hi = dict.fromkeys(directions, top)
+    runs = dict.fromkeys(directions, 1)
+    at_top = held_all([environment(data, top, d) for d in directions], tol)
+    capped = {d for d, ok in zip(directions, at_top, strict=True) if ok}
+    open_ = [d for d in directions if d not in capped]
+    for _ in range(steps if open_ else 0):
+        mids = {d: 0.5 * (lo[d] + hi[d]) for d in open_}
+        for d, ok in zip(
+            open_, held_all([environment(data, mids[d], d) for d in open_], tol), strict=True
+        ):
+            runs[d] += 1
+            if ok:
+                lo[d] = mids[d]
+            else:
+                hi[d] = mids[d]
+    seconds = time.perf_counter() - started
+    return [
+        {
+            "from_deg": d,
+            "speed_mps": top if d in capped else lo[d],
+            "runs": runs[d],
+            "capped": d in capped,
+            "seconds": seconds,
+        }
+        for d in directions
+    ]
 
 
 def capability(
@@ -106,19 +128,28 @@ def capability(
     duration_s: float = 60.0,
     rate_hz: float | None = None,
 ) -> dict[str, list[dict[str, Any]]]:
-    """law -> per-direction limits, every direction of every law a Dask task."""
+    """law -> per-direction limits; per law the directions are split into as many Dask tasks
+    as the cluster has workers per law, each an ensemble bisection."""
     base = read_scenario_data(scenario)
     if rate_hz is not None:
         base = {**base, "rate_hz": rate_hz}
     directions = [float(d) for d in np.arange(0.0, 360.0, step_deg)]
+    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    chunks = max(1, min(len(directions), math.ceil(workers / len(laws))))
+    parts = [directions[i::chunks] for i in range(chunks)]
     futures: dict[str, list[Any]] = {}
     for law, over in laws.items():
         data = merged(base, {**over, "duration_s": duration_s})
         scenario_from_dict(environment(data, top, 0.0))  # bad input fails here, not on a worker
         futures[law] = [
-            client.submit(direction_limit, data, d, tol, top, steps, pure=False) for d in directions
+            client.submit(direction_limits, data, part, tol, top, steps, pure=False)
+            for part in parts
         ]
-    return {law: [f.result() for f in fs] for law, fs in futures.items()}
+    results = {}
+    for law, fs in futures.items():
+        rows = [row for f in fs for row in f.result()]
+        results[law] = sorted(rows, key=lambda r: float(r["from_deg"]))
+    return results
 
 
 def polar_plot(results: dict[str, list[dict[str, Any]]], path: Path, title: str) -> Path:

@@ -1,4 +1,6 @@
-"""One campaign cell, run where Dask puts it: parameters in, metrics (or the error) out.
+"""Campaign cells, run where Dask puts them: parameters in, metrics (or the error) out; one cell
+(`run_cell`) or a batch of cells that share their structure, through the ensemble loop
+(`run_batch`).
 
 Module-level and picklable by reference, so a worker started anywhere with dp_hil installed
 runs exactly this code.
@@ -29,3 +31,22 @@ def run_cell(name: str, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
             "traceback": traceback.format_exc(limit=5),
             "seconds": time.perf_counter() - started,
         }
+
+
+def run_batch(cells: list[tuple[str, dict[str, dict[str, Any]]]]) -> list[dict[str, Any]]:
+    """The cells through the ensemble loop (`dp_hil.sim.ensemble`), one result per cell; never
+    raises: if the batch fails (a cell that raises, members that cannot share a batch) the
+    cells run one by one, so a failure is that cell's own."""
+    started = time.perf_counter()
+    try:
+        from dp_hil.analysis.metrics import compute_metrics
+        from dp_hil.scenario.scenario import scenario_from_params
+        from dp_hil.sim.ensemble import simulate_ensemble
+
+        scenarios = [scenario_from_params(name, params) for name, params in cells]
+        runs = simulate_ensemble(scenarios)
+        metrics = [compute_metrics(run, s.eta_d) for run, s in zip(runs, scenarios, strict=True)]
+    except Exception:
+        return [run_cell(name, params) for name, params in cells]
+    seconds = (time.perf_counter() - started) / len(cells)
+    return [{"ok": True, "metrics": m, "seconds": seconds, "batch": len(cells)} for m in metrics]

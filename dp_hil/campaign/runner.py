@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from dp_hil.campaign.cell import run_cell
+from dp_hil.campaign.cell import run_batch, run_cell
 from dp_hil.campaign.spec import Campaign, Cell
 
 
@@ -111,6 +111,19 @@ def close_client(client: Any) -> None:
         cluster.close()
 
 
+def _run_one(cells: list[tuple[str, dict[str, dict[str, Any]]]]) -> list[dict[str, Any]]:
+    return [run_cell(*cells[0])]
+
+
+def batches(cells: dict[str, Cell], size: int) -> list[list[str]]:
+    """The keys to compute, as Dask tasks: the cells of one group (the same labels but the
+    seed) together, up to `size` per task, through the ensemble loop."""
+    groups: dict[str, list[str]] = {}
+    for key, cell in cells.items():
+        groups.setdefault(cell.group, []).append(key)
+    return [keys[i : i + size] for keys in groups.values() for i in range(0, len(keys), size)]
+
+
 def run_campaign(
     campaign: Campaign,
     out: Path,
@@ -119,8 +132,12 @@ def run_campaign(
     progress: TextIO | None = sys.stderr,
     client: Any = None,
     timeout_s: float = 10.0,
+    batch: int = 16,
 ) -> Outcome:
-    """Every cell's result, computing only the ones not stored yet."""
+    """Every cell's result, computing only the ones not stored yet; the cells of a group (all
+    but the seed alike) run `batch` at a time through the ensemble loop."""
+    if not (isinstance(batch, int) and batch >= 1):
+        raise ValueError(f"--batch must be an integer >= 1, got {batch!r}")
     started = time.monotonic()
     outcome = Outcome()
     todo: list[Cell] = []
@@ -144,20 +161,22 @@ def run_campaign(
         own = client is None
         client = client or client_for(scheduler, workers, timeout_s)
         try:
-            futures = {
-                client.submit(run_cell, c.data["name"], c.params, key=f"cell-{k}", pure=False): k
-                for k, c in unique.items()
-            }
+            futures = {}
+            for keys in batches(unique, batch):
+                cells = [(unique[k].data["name"], unique[k].params) for k in keys]
+                task = run_batch if len(cells) > 1 else _run_one
+                futures[client.submit(task, cells, key=f"cells-{keys[0]}", pure=False)] = keys
             for future in as_completed(futures):
-                key = futures.pop(future)
-                result = future.result()
+                keys = futures.pop(future)
+                results = future.result()
                 future.release()  # stored: the cluster forgets it, a lost worker cannot
                 # take it along and have it computed again
-                record = store(out, unique[key], result)
-                outcome.stored[key] = record
-                outcome.computed.append(key)
-                if progress is not None:
-                    bar.update(unique[key].label, bool(record["ok"]))
+                for key, result in zip(keys, results, strict=True):
+                    record = store(out, unique[key], result)
+                    outcome.stored[key] = record
+                    outcome.computed.append(key)
+                    if progress is not None:
+                        bar.update(unique[key].label, bool(record["ok"]))
         finally:
             if own:
                 close_client(client)
