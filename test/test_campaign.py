@@ -237,3 +237,13 @@ def test_sigint_stops_the_campaign_cleanly_and_the_same_command_resumes(tmp_path
     campaign = load_campaign(path)
     resumed = run_campaign(campaign, out, workers=1, progress=None)
     assert len(resumed.reused) == stored and len(resumed.computed) == 16 - stored
+
+
+def test_a_bad_batch_size_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = str(_write(tmp_path, TINY))
+    assert main(["campaign", path, "--out", str(tmp_path / "o"), "--batch", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == ["dp-hil campaign: error: --batch must be an integer >= 1, got 0"]
+    assert not (tmp_path / "o" / "cells").exists()

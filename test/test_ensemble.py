@@ -119,3 +119,17 @@ def test_noise_is_a_pure_function_of_seed_sample_and_stream() -> None:
     assert not np.allclose(normals(5, 11, 3, 6), normals(5, 11, 4, 6))  # another stream
     assert not np.allclose(normals(5, 11, 3, 6), normals(5, 12, 3, 6))  # another sample
     assert normals(2**70 + 5, 1, 0, 6) == pytest.approx(normals(5, 1, 0, 6))  # mod 2^64
+
+
+def test_the_benchmark_refuses_bad_sizes_and_runs_a_small_one(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from dp_hil.cli import main
+
+    paper = str(SCENARIOS / "paper.yaml")
+    assert main(["bench-ensemble", paper, "--sizes", "0,4"]) == 2
+    assert "--sizes: comma-separated batch sizes >= 1" in capsys.readouterr().err
+    assert main(["bench-ensemble", paper, "--sizes", "1,3", "--duration", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "| paper | 50 |" in out and "N = 3 [vessel-steps/s]" in out
+    assert "| plant (plant_step) |" in out

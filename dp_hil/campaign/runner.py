@@ -62,8 +62,9 @@ class Progress:
         self.tty = stream.isatty()
         self.start, self.first, self._last = time.monotonic(), done, 0.0
 
-    def update(self, label: str, ok: bool) -> None:
-        self.done += 1
+    def update(self, label: str, ok: bool, count: int = 1) -> None:
+        """count cells done (a batch), ok: all of them succeeded."""
+        self.done += count
         now = time.monotonic()
         rate = (self.done - self.first) / max(now - self.start, 1e-9)
         eta = (self.total - self.done) / rate if rate > 0 else float("inf")
@@ -171,12 +172,14 @@ def run_campaign(
                 results = future.result()
                 future.release()  # stored: the cluster forgets it, a lost worker cannot
                 # take it along and have it computed again
+                ok = True
                 for key, result in zip(keys, results, strict=True):
                     record = store(out, unique[key], result)
                     outcome.stored[key] = record
                     outcome.computed.append(key)
-                    if progress is not None:
-                        bar.update(unique[key].label, bool(record["ok"]))
+                    ok = ok and bool(record["ok"])
+                if progress is not None:
+                    bar.update(unique[keys[0]].group, ok, len(keys))
         finally:
             if own:
                 close_client(client)
