@@ -446,8 +446,9 @@ def cmd_bench_ensemble(args: argparse.Namespace) -> int:
     text = table(rows, sizes)
     if not args.no_breakdown:
         for p in paths:
-            shares = breakdown(p, sizes[-1], min(args.duration, 5.0))
-            text += "\n\n" + breakdown_table(p.stem, sizes[-1], shares)
+            ends = sorted({sizes[0], sizes[-1]})
+            shares = {n: breakdown(p, n, min(args.duration, 5.0)) for n in ends}
+            text += "\n\n" + breakdown_table(p.stem, shares)
     print(text)
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=2) + "\n")

@@ -103,7 +103,12 @@ def table(rows: list[dict[str, Any]], sizes: Sequence[int]) -> str:
     return "\n".join(lines)
 
 
-def breakdown_table(name: str, size: int, shares: dict[str, float]) -> str:
-    lines = [f"| where the time goes ({name}, N = {size}) | share |", "|---|---|"]
-    lines += [f"| {label} | {100 * share:.0f} % |" for label, share in shares.items()]
+def breakdown_table(name: str, shares: dict[int, dict[str, float]]) -> str:
+    """One column per batch size."""
+    sizes = list(shares)
+    head = f"| where the time goes ({name}) | " + " | ".join(f"N = {n}" for n in sizes) + " |"
+    lines = [head, "|---" * (len(sizes) + 1) + "|"]
+    for label in shares[sizes[0]]:
+        cells = " | ".join(f"{100 * shares[n][label]:.0f} %" for n in sizes)
+        lines.append(f"| {label} | {cells} |")
     return "\n".join(lines)
