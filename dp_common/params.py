@@ -213,6 +213,17 @@ def finite_non_negative(name: str, value: Any) -> float:
     return x
 
 
+# A control-side node restarts its adaptive and estimator states after a gap in its inputs.
+GAP_SPEC = ParamSpec(
+    "max_gap_periods",
+    10,
+    "inputs further apart than this many sample periods are a gap: the node reports it and "
+    "restarts its adaptive/estimator state (no integration over the gap)",
+    True,
+    2,
+    1_000_000,
+)
+
 # What the plant (sensors) and the control side (estimator) both know of the sensors.
 SENSOR_SPECS = (
     ParamSpec(

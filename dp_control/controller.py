@@ -105,6 +105,14 @@ def controller_step(
     return out, replace(state, fuzzy=weights, reference=ref, last_z2=z2, last_t=t, law=memory)
 
 
+def restarted(state: ControllerState) -> ControllerState:
+    """The state to go on with after a gap in the inputs: the fuzzy weights and the reference
+    model start afresh (the reference at the next pose, so the demand does not jump), the law
+    keeps its memory (the PID's integral: the steady load it has learnt); nothing adapts or
+    integrates over the gap itself."""
+    return ControllerState(law=state.law)
+
+
 def adaptive_peak(state: ControllerState) -> tuple[float, float]:
     """(max |omega_hat|, max |eps_hat|) of the current adaptive state (0 without fuzzy)."""
     if state.fuzzy is None:

@@ -2,7 +2,10 @@
 
 Publishes control/wrench (the generalized force demand) with the stamp of its inputs. The
 setpoint comes from the `setpoint` topic (transient-local) or, until one arrives, from the
-initial_setpoint parameter (NaN: hold the first measured pose).
+initial_setpoint parameter (NaN: hold the first measured pose). Inputs further apart than
+max_gap_periods sample periods (the period: the shortest step seen) are a gap: logged, counted
+on /diagnostics, and the controller restarts its fuzzy weights and reference model
+(`controller.restarted`) instead of adapting over the gap.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 
-from dp_control.controller import ControllerState, adaptive_peak, controller_step
+from dp_control.controller import ControllerState, adaptive_peak, controller_step, restarted
 from dp_control.params import CONTROLLER, ControllerSettings
 from dp_hil.ros.conversions import (
     WORLD_FRAME,
@@ -59,6 +62,9 @@ class ControllerNode(DpNode[ControllerSettings]):
         self._computed = 0
         self._compute_ms: deque[float] = deque(maxlen=1000)
         self._rejected_setpoints = 0
+        self._period_ns: int | None = None  # the shortest step between computed stamps
+        self._gaps = 0
+        self._last_gap_s = 0.0
 
     def _input(self, topic: str, convert: Any) -> Any:
         def callback(msg: Any) -> None:
@@ -90,6 +96,7 @@ class ControllerNode(DpNode[ControllerSettings]):
         if self._eta_d is None:
             self._eta_d = eta.copy()
             self.log.info(f"no setpoint yet: holding {np.round(eta, 4).tolist()}")
+        self._check_gap(stamp)
         out, self._state = controller_step(
             self.settings.config, self._state, stamp * 1e-9, eta, nu, d_hat, self._eta_d
         )
@@ -103,6 +110,22 @@ class ControllerNode(DpNode[ControllerSettings]):
             for old in [s for s in samples if s <= stamp]:
                 del samples[old]
 
+    def _check_gap(self, stamp: int) -> None:
+        if self._last_stamp < 0:
+            return
+        step = stamp - self._last_stamp
+        period = self._period_ns
+        if period is not None and step > self.settings.max_gap_periods * period:
+            self._gaps += 1
+            self._last_gap_s = step * 1e-9
+            self._state = restarted(self._state)
+            self.log.warning(
+                f"input gap of {step * 1e-9:.3f} s ({step / period:.0f} periods) before "
+                f"t={stamp * 1e-9:.3f} s: fuzzy weights and reference model restarted"
+            )
+            return
+        self._period_ns = step if period is None else min(period, step)
+
     def _drop_excess(self) -> None:
         for samples in self._inputs_by_topic.values():
             while len(samples) > _MAX_PENDING:
@@ -113,6 +136,7 @@ class ControllerNode(DpNode[ControllerSettings]):
             "computed": self._computed,
             "setpoint": "none" if self._eta_d is None else np.round(self._eta_d, 4).tolist(),
             "rejected_setpoints": self._rejected_setpoints,
+            "input_gaps": self._gaps,
             "fuzzy": self.settings.config.fuzzy is not None,
             "reference_model": self.settings.config.reference is not None,
             "omega_hat_max_abs": f"{self._omega_peak:.6g}",
@@ -124,6 +148,12 @@ class ControllerNode(DpNode[ControllerSettings]):
             values["compute_max_ms"] = f"{recent.max():.3f}"
         if self._rejected_setpoints:
             return WARN, f"{self._rejected_setpoints} setpoints rejected (frame)", values
+        if self._gaps:
+            return (
+                WARN,
+                f"{self._gaps} input gaps (last {self._last_gap_s:.3f} s), restarted",
+                values,
+            )
         return OK, "ok", values
 
 

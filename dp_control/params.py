@@ -15,6 +15,7 @@ import numpy as np
 
 from dp_common.arrays import FloatArray
 from dp_common.params import (
+    GAP_SPEC,
     NodeContract,
     ParamSpec,
     default_of,
@@ -59,6 +60,7 @@ _REFERENCE_ARRAYS = ("omega", "zeta", "v_max", "a_max")
 class ControllerSettings:
     config: ControllerConfig
     initial_setpoint: FloatArray | None  # None: hold the first measured pose
+    max_gap_periods: int = 10  # inputs further apart (in sample periods) are a gap
 
 
 def build(v: Mapping[str, Any]) -> ControllerSettings:
@@ -86,7 +88,9 @@ def build(v: Mapping[str, Any]) -> ControllerSettings:
         else None
     )
     law = LAWS[str(v["law"])](v)
-    return ControllerSettings(ControllerConfig(law, fuzzy, reference), setpoint)
+    return ControllerSettings(
+        ControllerConfig(law, fuzzy, reference), setpoint, int(v["max_gap_periods"])
+    )
 
 
 _FUZZY_DOC = {
@@ -137,6 +141,7 @@ CONTROLLER = NodeContract(
             "K2 of eq (15)",
             read_only=False,
         ),
+        GAP_SPEC,
         ParamSpec(
             "initial_setpoint",
             [math.nan] * 3,

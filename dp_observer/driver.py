@@ -38,17 +38,19 @@ def track(
     nu: ArrayLike,
     thrust: ArrayLike | None = None,
     dt: float = 0.0,
+    d_hat0: ArrayLike | None = None,
 ) -> tuple[FloatArray, ObserverTrack | None]:
     """(d_hat at the new sample with velocity nu, the track advanced to it).
 
-    previous None: the first sample (q chosen so that d_hat = 0). Otherwise thrust is the
-    generalized thrust over the dt [s] since the previous sample. cfg None: no observer, zeros.
+    previous None: the first sample (q chosen so that d_hat = d_hat0, default 0; a restart
+    after a gap passes the last estimate). Otherwise thrust is the generalized thrust over the
+    dt [s] since the previous sample. cfg None: no observer, zeros.
     """
     n = np.asarray(nu, dtype=float)
     if cfg is None:
         return np.zeros_like(n), None
     if previous is None:
-        q = initial_state(cfg, n)
+        q = initial_state(cfg, n, np.zeros(3) if d_hat0 is None else d_hat0)
     else:
         if thrust is None:
             raise ValueError("observer track: the thrust since the previous sample is required")

@@ -7,6 +7,9 @@ For stamp k+1 it needs the sensor sample k+1 and the thrust that acted over [t_k
 (stamped k): from the topic the topic table gives for its thrust_source (thrust/applied: eq 24,
 default; thrust/allocated; control/wrench: eq 8). dt comes from the stamps. The sample-by-sample
 updates are `dp_observer.driver.navigate` and `track`, shared with the in-process loop.
+Samples further apart than max_gap_periods / rate_hz are a gap: logged, counted on
+/diagnostics, and both estimators restart at the next sample with a fix (the state estimate at
+that fix, d_hat from its last value) instead of integrating over the gap.
 """
 
 from __future__ import annotations
@@ -73,6 +76,9 @@ class ObserverNode(DpNode[ObserverSettings]):
         self._estimates = 0
         self._no_fix = 0
         self._period_mismatch: float | None = None
+        self._gaps = 0
+        self._last_gap_s = 0.0
+        self._d_hat: np.ndarray | None = None  # the last estimate, kept across a gap
 
     def _fresh(self, stamp: int) -> bool:
         return self.active and (self._last_stamp is None or stamp > self._last_stamp)
@@ -111,19 +117,31 @@ class ObserverNode(DpNode[ObserverSettings]):
             nu_m = self._velocities.get(stamp) if velocity else None
             tau, dt = None, 0.0
             needs_thrust = self._cfg is not None or estimator.kind != "passthrough"
-            if self._last_stamp is not None and needs_thrust:
-                tau = self._thrusts.pop(self._last_stamp, None)
-                if tau is None:
-                    if len(self._poses) < 3 or self._held_thrust is None:
-                        return  # wait for the thrust of the previous sample
-                    tau = self._held_thrust  # it never came: hold the previous one
-                    self._missing_thrust += 1
-                self._held_thrust = tau
-            if self._last_stamp is not None:
-                dt = (stamp - self._last_stamp) * 1e-9
+            last = self._last_stamp
+            gap = last is not None and (stamp - last) * self.settings.rate_hz * 1e-9 > (
+                self.settings.max_gap_periods
+            )
+            if gap:
+                assert last is not None
+                if y is None:  # a restart needs a fix: go on to the next sample with one
+                    del self._poses[stamp]
+                    self._velocities.pop(stamp, None)
+                    continue
+                self._restart((stamp - last) * 1e-9, stamp)
+            elif last is not None:
+                if needs_thrust:
+                    tau = self._thrusts.pop(last, None)
+                    if tau is None:
+                        if len(self._poses) < 3 or self._held_thrust is None:
+                            return  # wait for the thrust of the previous sample
+                        tau = self._held_thrust  # it never came: hold the previous one
+                        self._missing_thrust += 1
+                    self._held_thrust = tau
+                dt = (stamp - last) * 1e-9
                 self._check_period(dt)
             eta_hat, nu_hat, self._nav = navigate(estimator, self._nav, y, nu_m, tau, dt)
-            d_hat, self._track = track(self._cfg, self._track, nu_hat, tau, dt)
+            d_hat, self._track = track(self._cfg, self._track, nu_hat, tau, dt, self._d_hat)
+            self._d_hat = d_hat
             del self._poses[stamp]
             self._velocities.pop(stamp, None)
             self._last_stamp = stamp
@@ -133,6 +151,15 @@ class ObserverNode(DpNode[ObserverSettings]):
             self._twist_pub.publish(twist_msg(nu_hat, stamp))
             self._pub.publish(wrench_msg(d_hat, stamp))
         self._drop_old()
+
+    def _restart(self, dt: float, stamp: int) -> None:
+        self._gaps += 1
+        self._last_gap_s = dt
+        self._nav, self._track = None, None
+        self.log.warning(
+            f"input gap of {dt:.3f} s ({dt * self.settings.rate_hz:.0f} periods) before "
+            f"t={stamp * 1e-9:.3f} s: estimators restarted at this fix, d_hat kept"
+        )
 
     def _check_period(self, dt: float) -> None:
         """The sensor schedule is in plant samples: the stamps must come at rate_hz."""
@@ -168,9 +195,16 @@ class ObserverNode(DpNode[ObserverSettings]):
             "enabled": self._cfg is not None,
             "estimator": self.settings.estimator.kind,
             "samples_without_fix": self._no_fix,
+            "input_gaps": self._gaps,
         }
         if self._period_mismatch is not None:
             return WARN, f"stamps every {self._period_mismatch * 1e3:.3f} ms, not 1/rate_hz", values
+        if self._gaps:
+            return (
+                WARN,
+                f"{self._gaps} input gaps (last {self._last_gap_s:.3f} s), restarted",
+                values,
+            )
         if self._missing_thrust:
             return WARN, f"{self._missing_thrust} samples without thrust (held previous)", values
         return OK, "ok", values

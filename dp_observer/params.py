@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from dp_common.params import (
+    GAP_SPEC,
     SENSOR_SPECS,
     NodeContract,
     ParamSpec,
@@ -35,6 +36,7 @@ class ObserverSettings:
     estimator: EstimatorConfig
     velocity: bool  # a velocity measurement comes on sensors/twist
     rate_hz: float  # the plant's rate: the sensor schedule; the node checks the stamps by it
+    max_gap_periods: int = 10  # samples further apart are a gap: the estimators restart
 
 
 # estimator field -> (parameter after "estimator.", description)
@@ -80,6 +82,7 @@ def build(v: Mapping[str, Any]) -> ObserverSettings:
         estimator_config(v),
         bool(v["sensors.velocity"]),
         positive("rate_hz", v["rate_hz"]),
+        int(v["max_gap_periods"]),
     )
 
 
@@ -94,6 +97,7 @@ OBSERVER = NodeContract(
             read_only=False,
         ),
         ParamSpec("enabled", True, "false: publish d_hat = 0 (controller without observer)"),
+        GAP_SPEC,
         ParamSpec(
             "thrust_source",
             "applied",

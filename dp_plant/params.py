@@ -32,6 +32,7 @@ from dp_plant.plant import PlantConfig
 from dp_plant.sensors import SensorConfig
 
 MODES = ("lockstep", "realtime")
+TIMEOUT_ACTIONS = ("zero", "hold")  # after command_timeout_periods without a valid command
 
 
 def period_ns(rate_hz: float) -> int:
@@ -50,6 +51,8 @@ class PlantSettings:
     lockstep_timeout_s: float
     seed: int  # of every random process of the environment and of the sensors
     sensors: SensorConfig
+    command_timeout_periods: int = 3  # realtime: periods without a valid command -> safe action
+    command_timeout_action: str = "zero"  # zero thrust (safe state) or hold the last command
 
 
 def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
@@ -99,6 +102,8 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         lockstep_timeout_s=positive("lockstep_timeout_s", v["lockstep_timeout_s"]),
         seed=int(v["environment.seed"]),
         sensors=sensor_config(v),
+        command_timeout_periods=int(v["command_timeout_periods"]),
+        command_timeout_action=str(v["command_timeout_action"]),
     )
 
 
@@ -245,6 +250,21 @@ PLANT = NodeContract(
             "sensors.velocity_noise",
             [0.0, 0.0, 0.0],
             "std of the velocity sensor's noise [m/s, m/s, deg/s] (DVL u, v; gyro r)",
+        ),
+        ParamSpec(
+            "command_timeout_periods",
+            3,
+            "realtime watchdog: after this many periods without a valid thrust command the "
+            "plant takes command_timeout_action and reports ERROR, until commands return",
+            True,
+            1,
+            1000,
+        ),
+        ParamSpec(
+            "command_timeout_action",
+            "zero",
+            "what the thrusters do when the command watchdog fires: zero (safe state) or hold",
+            choices=TIMEOUT_ACTIONS,
         ),
         ParamSpec(
             "lockstep_timeout_s",

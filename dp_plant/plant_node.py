@@ -11,6 +11,9 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
   k+1, else it is a deadline miss and the previous command is held (zero-order hold). The
   schedule starts when the command for the sample in progress arrives: that first round trip
   carries DDS matching and first-call costs and says nothing about the loop's timing.
+  Watchdog: from the command_timeout_periods-th period in a row without a valid command the
+  thrusters get command_timeout_action (default zero thrust) and /diagnostics says ERROR with
+  the cause; the first valid command ends it (logged with the number of periods lost).
 - lockstep: step k is integrated when the command for k arrives; a command missing for
   lockstep_timeout_s is reported (log + /diagnostics) and the plant keeps waiting.
 - deactivate (safe state): the thrusters go to zero. The period in progress is completed with
@@ -101,6 +104,9 @@ class PlantNode(DpNode[PlantSettings]):
         self._timeout_reported_k = -1
         self._saturated_steps = 0
         self._safe_steps = 0
+        self._missing = 0  # realtime: periods in a row without a valid command
+        self._watchdog_events = 0
+        self._watchdog_steps = 0
         self._tick_timer: Timer | None = None
         self._clock_pub: Publisher | None = None
 
@@ -233,10 +239,34 @@ class PlantNode(DpNode[PlantSettings]):
             self._deadline_misses += 1
             if len(self._missed_steps) < 20:
                 self._missed_steps.append(self._k)
-            u = self._held
+            u = self._watchdog()
         else:
+            if self._missing >= self.settings.command_timeout_periods:
+                self.log.info(
+                    f"watchdog: valid thrust commands are back at k={self._k} after "
+                    f"{self._missing} periods without; resuming"
+                )
+            self._missing = 0
             u = self._command
         self._advance(u)
+
+    def _watchdog(self) -> np.ndarray:
+        """The thrust for a period without a valid command: the last one held, then, from the
+        command_timeout_periods-th period in a row, the configured safe action."""
+        self._missing += 1
+        limit = self.settings.command_timeout_periods
+        if self._missing < limit:
+            return self._held
+        self._watchdog_steps += 1
+        if self._missing == limit:
+            self._watchdog_events += 1
+            self.log.error(
+                f"watchdog: no valid {THRUST_COMMAND} for {limit} periods (since k="
+                f"{self._k - limit + 1}); thrusters: {self.settings.command_timeout_action}"
+            )
+        if self.settings.command_timeout_action == "hold":
+            return self._held
+        return np.zeros(len(self._cfg.thrusters))
 
     def _take_delivered_commands(self) -> None:
         """Commands DDS has delivered but the executor has not dispatched yet: rclpy runs ready
@@ -329,7 +359,8 @@ class PlantNode(DpNode[PlantSettings]):
         lat = ", ".join(f"{k} {v:.2f}" for k, v in stats.items())
         return (
             f"deadline misses {self._deadline_misses}, late {self._late_commands}, "
-            f"lockstep timeouts {self._timeouts}, saturated steps {self._saturated_steps}, {lat}"
+            f"lockstep timeouts {self._timeouts}, watchdog events {self._watchdog_events} "
+            f"({self._watchdog_steps} steps), saturated steps {self._saturated_steps}, {lat}"
             + (f", missed steps {self._missed_steps}" if self._missed_steps else "")
         )
 
@@ -344,11 +375,21 @@ class PlantNode(DpNode[PlantSettings]):
             "lockstep_timeouts": self._timeouts,
             "saturated_steps": self._saturated_steps,
             "safe_state_steps": self._safe_steps,
+            "watchdog_events": self._watchdog_events,
+            "watchdog_steps": self._watchdog_steps,
             "samples": self._latency_count,
         }
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
         if self._timeouts and self._timeout_reported_k == self._k:
             return ERROR, f"lockstep: waiting for command k={self._k}", values
+        if self.active and self._missing >= self.settings.command_timeout_periods:
+            action = self.settings.command_timeout_action
+            return (
+                ERROR,
+                f"watchdog: no valid thrust command for {self._missing} periods; "
+                f"thrusters: {action}",
+                values,
+            )
         if self._deadline_misses or self._late_commands:
             return WARN, f"{self._deadline_misses} deadline misses", values
         if self._finished:

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import (
     PoseStamped,
     PoseWithCovarianceStamped,
@@ -289,4 +290,127 @@ def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -
     assert stamp_ns(poses[1]) == 10_000_000 and stamp_ns(applied[0]) == 0
     np.testing.assert_allclose(nu_from_sensor_twist(twists[1]), expected.state.nu, atol=1e-15)
     np.testing.assert_allclose(tau_from_wrench(applied[0]), expected.tau_applied)
+    node.destroy_node()
+
+
+def test_realtime_plant_watchdog_zeroes_the_thrusters_without_commands_and_resumes(ros) -> None:
+    """Commands stop for 10 periods: 2 periods held, from the 3rd zero thrust and ERROR on the
+    diagnostics, then the first valid command resumes the loop."""
+    ctx, executor = ros
+    node = PlantNode(
+        context=ctx,
+        namespace="/t_watchdog",
+        parameter_overrides=_params(mode="realtime", rate_hz=20.0),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_watchdog")
+    applied = probe.listen(WrenchStamped, "thrust/applied")
+    command = probe.pub(JointState, "thrust/command")
+    names, u = ["stern_port", "stern_starboard", "bow"], [1.0, 1.0, 0.5]
+    first: list[int] = []
+    gap = range(10, 20)
+
+    def answer(msg: PoseWithCovarianceStamped) -> None:
+        stamp = stamp_ns(msg)
+        first.append(first[0] if first else stamp)
+        k = (stamp - first[0]) // 50_000_000
+        if k not in gap:
+            command.publish(joint_state_msg(names, u, stamp))
+
+    probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
+    _bring_up(executor, node)
+    health: list[tuple[Any, str]] = []
+
+    def watch() -> bool:
+        level, message, _ = node.health()
+        health.append((level, message))
+        return len(applied) >= 30
+
+    assert spin_until(executor, watch, timeout_s=10.0)
+    by_k = {(stamp_ns(m) - first[0]) // 50_000_000: tau_from_wrench(m) for m in applied}
+    full = PlantConfig().B @ np.array(u)
+    for k in (10, 11):  # within the timeout the last command is held
+        np.testing.assert_allclose(by_k[k], full)
+    for k in range(12, 20):  # then zero thrust
+        np.testing.assert_array_equal(by_k[k], np.zeros(3))
+    np.testing.assert_allclose(by_k[21], full)  # resumed
+    errors = [m for level, m in health if level == DiagnosticStatus.ERROR]
+    assert errors and "watchdog: no valid thrust command" in errors[0]
+    assert health[-1][0] != DiagnosticStatus.ERROR  # recovered
+    _, _, values = node.health()
+    assert values["watchdog_events"] == 1 and values["watchdog_steps"] >= 8
+    node.destroy_node()
+
+
+def test_controller_restarts_its_fuzzy_weights_after_an_input_gap(ros) -> None:
+    from dp_control.controller import ControllerState, controller_step, restarted
+
+    ctx, executor = ros
+    eta_d = [1.0, 1.0, 0.0]
+    node = ControllerNode(
+        context=ctx,
+        namespace="/t_gap",
+        parameter_overrides=_params(initial_setpoint=eta_d, fuzzy__enabled=True),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_gap")
+    pose, twist, dhat = (
+        probe.pub(PoseStamped, "state/pose"),
+        probe.pub(TwistStamped, "state/twist"),
+        probe.pub(WrenchStamped, "disturbance/estimate"),
+    )
+    out = probe.listen(WrenchStamped, "control/wrench")
+    _bring_up(executor, node)
+    probe.wait_matched(executor, pose, twist, dhat)
+    period = 10_000_000
+    stamps = [k * period for k in range(8)] + [200 * period]  # 192 periods of nothing
+    cfg, state = node.settings.config, ControllerState()
+    expected = []
+    for i, stamp in enumerate(stamps):
+        eta, nu, d_hat = [0.01 * i, 0.0, 0.001 * i], [0.1, 0.02, 0.0], [0.5, 0.2, 0.0]
+        if i == len(stamps) - 1:
+            state = restarted(state)
+        e = eta_from_pose(pose_msg(eta, 0))
+        result, state = controller_step(cfg, state, stamp * 1e-9, e, nu, d_hat, eta_d)
+        expected.append(result.tau)
+        for pub, msg in ((pose, pose_msg(eta, stamp)), (twist, twist_msg(nu, stamp))):
+            pub.publish(msg)
+        dhat.publish(wrench_msg(d_hat, stamp))
+        assert spin_until(executor, lambda n=i + 1: len(out) >= n)
+    np.testing.assert_allclose([tau_from_wrench(m) for m in out], expected, rtol=1e-12)
+    level, message, values = node.health()
+    assert level == DiagnosticStatus.WARN and "1 input gaps (last 1.930 s), restarted" in message
+    assert values["input_gaps"] == 1
+    node.destroy_node()
+
+
+def test_observer_restarts_after_an_input_gap_keeping_its_estimate(ros) -> None:
+    ctx, executor = ros
+    node = ObserverNode(context=ctx, namespace="/t_ogap")
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_ogap")
+    pose, twist, applied = (
+        probe.pub(PoseWithCovarianceStamped, "sensors/pose"),
+        probe.pub(TwistWithCovarianceStamped, "sensors/twist"),
+        probe.pub(WrenchStamped, "thrust/applied"),
+    )
+    out = probe.listen(WrenchStamped, "disturbance/estimate")
+    probe.listen(PoseStamped, "state/pose")
+    probe.listen(TwistStamped, "state/twist")
+    _bring_up(executor, node)
+    probe.wait_matched(executor, pose, twist, applied)
+    period = 10_000_000  # rate_hz 100, max_gap_periods 10
+    for i, k in enumerate([*range(6), 500]):
+        nu = [0.1 + 0.01 * k if k < 500 else 0.3, 0.0, 0.0]
+        pose.publish(sensor_pose_msg([0.001 * k, 0.0, 0.0], np.zeros(3), k * period))
+        twist.publish(sensor_twist_msg(nu, np.zeros(3), k * period))
+        applied.publish(wrench_msg([2.0, 0.0, 0.0], k * period))
+        assert spin_until(executor, lambda n=i + 1: len(out) >= n)
+    assert stamp_ns(out[-1]) == 500 * period
+    # the restart re-seeds the observer so that d_hat goes on from its last value
+    np.testing.assert_allclose(tau_from_wrench(out[-1]), tau_from_wrench(out[-2]), atol=1e-12)
+    assert not np.allclose(tau_from_wrench(out[-2]), 0.0)
+    level, message, values = node.health()
+    assert level == DiagnosticStatus.WARN and values["input_gaps"] == 1
+    assert "input gaps (last 4.950 s)" in message
     node.destroy_node()
