@@ -12,6 +12,7 @@ from typing import Any
 
 from dp_allocation.allocation import METHODS, AllocationConfig
 from dp_common.params import (
+    WINDOW_SPEC,
     NodeContract,
     ParamSpec,
     default_of,
@@ -26,6 +27,7 @@ from dp_common.validation import vector
 class AllocatorSettings:
     config: AllocationConfig
     publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
+    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
 
 
 def build(v: Mapping[str, Any]) -> AllocatorSettings:
@@ -34,13 +36,14 @@ def build(v: Mapping[str, Any]) -> AllocatorSettings:
         str(v["allocation.method"]),
         tuple(vector("allocation.weights", v["allocation.weights"], 3)),
     )
-    return AllocatorSettings(cfg, bool(v["publish_allocated"]))
+    return AllocatorSettings(cfg, bool(v["publish_allocated"]), float(v["input_stamp_window_s"]))
 
 
 ALLOCATOR = NodeContract(
     "allocator",
     (
         *thruster_specs("allocation limit (may differ from the physical one)"),
+        WINDOW_SPEC,
         ParamSpec(
             "allocation.weights",
             flat(default_of(AllocationConfig, "weights")),

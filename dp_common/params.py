@@ -110,17 +110,29 @@ class NodeContract(Generic[T]):
     def validated(self, values: Mapping[str, Any]) -> T:
         """build(values), with the offending parameter names in front of the error."""
         for spec in self.specs:
-            if spec.choices is not None and values.get(spec.name) not in spec.choices:
+            value = values.get(spec.name)
+            if spec.choices is not None and value not in spec.choices:
                 raise ValueError(
                     f"{self.node_name}: parameter {spec.name} must be one of "
-                    f"{list(spec.choices)}, got {values.get(spec.name)!r}"
+                    f"{list(spec.choices)}, got {value!r}"
                 )
         try:
-            return self.build(values)
+            settings = self.build(values)
         except (ValueError, TypeError) as exc:
             names = self.culprits(values)
             prefix = f"parameter {', '.join(names)}: " if names else ""
             raise ValueError(f"{self.node_name}: {prefix}{exc}") from exc
+        for spec in self.specs:  # the range a node's parameter descriptor enforces, so that
+            value = values.get(spec.name)  # simulate, run and a single node agree
+            lo = -math.inf if spec.min_value is None else spec.min_value
+            hi = math.inf if spec.max_value is None else spec.max_value
+            numeric = isinstance(value, int | float) and not isinstance(value, bool)
+            if numeric and not lo <= value <= hi:  # type: ignore[operator]
+                raise ValueError(
+                    f"{self.node_name}: parameter {spec.name} must be in [{lo:g}, {hi:g}], "
+                    f"got {value!r}"
+                )
+        return settings
 
     def values(self, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """Every parameter's value: the defaults updated with overrides, each of its ROS type."""
@@ -212,6 +224,17 @@ def finite_non_negative(name: str, value: Any) -> float:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
     return x
 
+
+# Every node rejects input messages stamped further than this from its clock (dp_hil.ros.checks).
+WINDOW_SPEC = ParamSpec(
+    "input_stamp_window_s",
+    2.0,
+    "inputs stamped more than this [s] before or after the node's clock (sim time in lockstep) "
+    "are rejected as stale or from the future; 0 = no check (e.g. to feed recorded messages)",
+    True,
+    0.0,
+    86400.0,
+)
 
 # A control-side node restarts its adaptive and estimator states after a gap in its inputs.
 GAP_SPEC = ParamSpec(

@@ -45,7 +45,7 @@ class ControllerNode(DpNode[ControllerSettings]):
         self.subscription(TWIST, self._input(TWIST, nu_from_twist))
         self.subscription(DISTURBANCE_ESTIMATE, self._input(DISTURBANCE_ESTIMATE, tau_from_wrench))
         # the operator's setpoint may come at any time, or never (initial_setpoint)
-        self.subscription(SETPOINT, self._on_setpoint, writers=0)
+        self.subscription(SETPOINT, self._on_setpoint, writers=0, stamp_window=False)
         self.expect_input(POSE, TWIST, DISTURBANCE_ESTIMATE)
 
     def cleanup(self) -> None:
@@ -62,6 +62,7 @@ class ControllerNode(DpNode[ControllerSettings]):
         self._computed = 0
         self._compute_ms: deque[float] = deque(maxlen=1000)
         self._rejected_setpoints = 0
+        self._last_eta: np.ndarray | None = None  # the pose of the last computed sample
         self._period_ns: int | None = None  # the shortest step between computed stamps
         self._gaps = 0
         self._last_gap_s = 0.0
@@ -83,7 +84,18 @@ class ControllerNode(DpNode[ControllerSettings]):
                 f"setpoint ignored: frame_id {msg.header.frame_id!r}, expected {WORLD_FRAME!r}"
             )
             return
-        self._eta_d = eta_from_pose(msg)
+        eta_d = eta_from_pose(msg)
+        reference = self._last_eta if self._last_eta is not None else self._eta_d
+        limit = self.settings.setpoint_max_step_m
+        if reference is not None and np.hypot(*(eta_d[:2] - reference[:2])) > limit:
+            self._rejected_setpoints += 1
+            distance = float(np.hypot(*(eta_d[:2] - reference[:2])))
+            self.log.error(
+                f"setpoint ignored: {np.round(eta_d, 4).tolist()} is {distance:.3g} m from the "
+                f"vessel, more than setpoint_max_step_m {limit:g} m"
+            )
+            return
+        self._eta_d = eta_d
         self.log.info(f"setpoint eta_d = {np.round(self._eta_d, 4).tolist()}")
 
     def _compute(self, stamp: int) -> None:
@@ -93,6 +105,7 @@ class ControllerNode(DpNode[ControllerSettings]):
             return
         started = time.perf_counter()
         eta, nu, d_hat = (inputs[t].pop(stamp) for t in (POSE, TWIST, DISTURBANCE_ESTIMATE))
+        self._last_eta = eta
         if self._eta_d is None:
             self._eta_d = eta.copy()
             self.log.info(f"no setpoint yet: holding {np.round(eta, 4).tolist()}")
@@ -147,7 +160,7 @@ class ControllerNode(DpNode[ControllerSettings]):
             values["compute_p50_ms"] = f"{np.percentile(recent, 50):.3f}"
             values["compute_max_ms"] = f"{recent.max():.3f}"
         if self._rejected_setpoints:
-            return WARN, f"{self._rejected_setpoints} setpoints rejected (frame)", values
+            return WARN, f"{self._rejected_setpoints} setpoints rejected (frame, step)", values
         if self._gaps:
             return (
                 WARN,

@@ -16,6 +16,7 @@ import numpy as np
 from dp_common.arrays import FloatArray
 from dp_common.params import (
     GAP_SPEC,
+    WINDOW_SPEC,
     NodeContract,
     ParamSpec,
     default_of,
@@ -24,7 +25,7 @@ from dp_common.params import (
     vessel_model,
     vessel_specs,
 )
-from dp_common.validation import vector
+from dp_common.validation import positive, vector
 from dp_control.backstepping import BacksteppingConfig
 from dp_control.controller import ControlLaw, ControllerConfig
 from dp_control.fuzzy import FuzzyConfig
@@ -61,6 +62,8 @@ class ControllerSettings:
     config: ControllerConfig
     initial_setpoint: FloatArray | None  # None: hold the first measured pose
     max_gap_periods: int = 10  # inputs further apart (in sample periods) are a gap
+    setpoint_max_step_m: float = 50.0  # a setpoint further from the vessel is refused
+    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
 
 
 def build(v: Mapping[str, Any]) -> ControllerSettings:
@@ -89,7 +92,11 @@ def build(v: Mapping[str, Any]) -> ControllerSettings:
     )
     law = LAWS[str(v["law"])](v)
     return ControllerSettings(
-        ControllerConfig(law, fuzzy, reference), setpoint, int(v["max_gap_periods"])
+        ControllerConfig(law, fuzzy, reference),
+        setpoint,
+        int(v["max_gap_periods"]),
+        positive("setpoint_max_step_m", v["setpoint_max_step_m"]),
+        float(v["input_stamp_window_s"]),
     )
 
 
@@ -142,6 +149,15 @@ CONTROLLER = NodeContract(
             read_only=False,
         ),
         GAP_SPEC,
+        WINDOW_SPEC,
+        ParamSpec(
+            "setpoint_max_step_m",
+            50.0,
+            "a setpoint further than this [m] from the vessel's pose (model scale) is refused",
+            False,
+            1e-3,
+            1e6,
+        ),
         ParamSpec(
             "initial_setpoint",
             [math.nan] * 3,

@@ -11,6 +11,7 @@ import numpy as np
 from dp_common.params import (
     GAP_SPEC,
     SENSOR_SPECS,
+    WINDOW_SPEC,
     NodeContract,
     ParamSpec,
     default_of,
@@ -37,6 +38,7 @@ class ObserverSettings:
     velocity: bool  # a velocity measurement comes on sensors/twist
     rate_hz: float  # the plant's rate: the sensor schedule; the node checks the stamps by it
     max_gap_periods: int = 10  # samples further apart are a gap: the estimators restart
+    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
 
 
 # estimator field -> (parameter after "estimator.", description)
@@ -83,6 +85,7 @@ def build(v: Mapping[str, Any]) -> ObserverSettings:
         bool(v["sensors.velocity"]),
         positive("rate_hz", v["rate_hz"]),
         int(v["max_gap_periods"]),
+        float(v["input_stamp_window_s"]),
     )
 
 
@@ -98,6 +101,7 @@ OBSERVER = NodeContract(
         ),
         ParamSpec("enabled", True, "false: publish d_hat = 0 (controller without observer)"),
         GAP_SPEC,
+        WINDOW_SPEC,
         ParamSpec(
             "thrust_source",
             "applied",

@@ -16,6 +16,7 @@ import numpy as np
 from dp_common.arrays import FloatArray
 from dp_common.params import (
     SENSOR_SPECS,
+    WINDOW_SPEC,
     NodeContract,
     ParamSpec,
     default_of,
@@ -53,6 +54,7 @@ class PlantSettings:
     sensors: SensorConfig
     command_timeout_periods: int = 3  # realtime: periods without a valid command -> safe action
     command_timeout_action: str = "zero"  # zero thrust (safe state) or hold the last command
+    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
 
 
 def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
@@ -104,6 +106,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         sensors=sensor_config(v),
         command_timeout_periods=int(v["command_timeout_periods"]),
         command_timeout_action=str(v["command_timeout_action"]),
+        input_stamp_window_s=float(v["input_stamp_window_s"]),
     )
 
 
@@ -170,6 +173,7 @@ PLANT = NodeContract(
     (
         *vessel_specs("true"),
         *thruster_specs("physical limit the plant enforces (eq 22)"),
+        WINDOW_SPEC,
         ParamSpec(
             "mode",
             "realtime",

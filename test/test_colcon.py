@@ -107,9 +107,10 @@ def test_installed_executable_starts_and_answers(
             assert graph.transition("allocator", "configure", time.monotonic() + 10.0)
             graph.transition_until("allocator", "activate", time.monotonic() + 10.0)
             assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 30.0), proc.tail()
-            pub.publish(wrench_msg([1.0, 2.0, 0.3], 99))
+            stamp = time.time_ns()  # within the node's stamp window of its (wall) clock
+            pub.publish(wrench_msg([1.0, 2.0, 0.3], stamp))
             assert spin_until(executor, lambda: len(got) > 0, 10.0), proc.tail()
-            assert stamp_ns(got[0]) == 99 and list(got[0].name)[-1] == "bow"
+            assert stamp_ns(got[0]) == stamp and list(got[0].name)[-1] == "bow"
             executor.shutdown()
             node.destroy_node()
         imported = subprocess.run(

@@ -229,6 +229,11 @@ def test_shipped_params_file_is_the_paper_scenario(tmp_path: Path) -> None:
         ("sensors: perfect", r"sensors must be 'ideal' or a mapping"),
         ("sensors: {noise: 1}", r"sensors.noise: unknown key"),
         ("estimator: {wave_period_s: -1}", r"estimator.wave_period_s"),
+        # the ranges the nodes' parameter descriptors hold apply to simulate and run alike
+        ("rate_hz: 3000", r"plant: parameter rate_hz must be in \[1, 1000\], got 3000.0"),
+        ("rate_hz: true", r"rate_hz: expected a number, got True"),
+        ("reference_model: {enabled: 'false'}", r"enabled: expected true or false, got 'false'"),
+        ("rate_hz: fast", r"rate_hz: expected a number, got 'fast'"),
     ],
 )
 def test_a_bad_scenario_is_one_line_naming_the_key_and_exit_2_before_any_process(
@@ -248,3 +253,20 @@ def test_a_bad_scenario_is_one_line_naming_the_key_and_exit_2_before_any_process
     assert len(err.splitlines()) == 1 and err.startswith("dp-hil run: error: ")
     assert re.search(match, err), err
     assert not (tmp_path / "runs").exists()  # refused before any directory or process
+
+
+@pytest.mark.parametrize("command", ["run", "simulate"])
+def test_an_empty_scenario_file_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
+) -> None:
+    from dp_hil.cli import main
+
+    path = tmp_path / "empty.yaml"
+    path.write_text("")
+    assert main([command, str(path), "--duration", "5", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == [
+        f"dp-hil {command}: error: {path}: the scenario file is empty; a scenario names at least "
+        "its run (e.g. copy config/scenarios/paper.yaml)"
+    ]
+    assert not (tmp_path / "o").exists()

@@ -83,6 +83,12 @@ def _params(**values: Any) -> list[Parameter]:
     return [Parameter(name.replace("__", "."), value=v) for name, v in values.items()]
 
 
+def _overrides(**values: Any) -> list[Parameter]:
+    """A node's start parameters; the stamp window off unless given: these tests stamp from 0
+    on a wall clock."""
+    return _params(**{"input_stamp_window_s": 0.0, **values})
+
+
 def _bring_up(executor: SingleThreadedExecutor, node: Any) -> None:
     """configure, then activate once the node's endpoints are matched (as a manager does)."""
     assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
@@ -95,7 +101,9 @@ def test_invalid_gain_at_start_raises_naming_the_parameter(ros) -> None:
     ctx, _ = ros
     with pytest.raises(ValueError, match=r"K0 violates the observer condition of eq 11"):
         ObserverNode(
-            context=ctx, namespace="/t_bad", parameter_overrides=_params(gains__K0=[0.3, 5.0, 5.0])
+            context=ctx,
+            namespace="/t_bad",
+            parameter_overrides=_overrides(gains__K0=[0.3, 5.0, 5.0]),
         )
 
 
@@ -119,7 +127,7 @@ def test_node_executable_exits_2_on_an_invalid_parameter() -> None:
 
 def test_run_time_gain_change_is_validated_through_the_parameter_service(ros) -> None:
     ctx, executor = ros
-    node = ControllerNode(context=ctx, namespace="/t_par")
+    node = ControllerNode(context=ctx, namespace="/t_par", parameter_overrides=_overrides())
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_par")
     client = AsyncParameterClient(probe.node, "/t_par/controller")
@@ -151,7 +159,7 @@ def test_controller_computes_eq_15_for_inputs_matched_by_stamp(ros) -> None:
     ctx, executor = ros
     eta_d = [10.0, 10.0, 0.0]
     node = ControllerNode(
-        context=ctx, namespace="/t_ctl", parameter_overrides=_params(initial_setpoint=eta_d)
+        context=ctx, namespace="/t_ctl", parameter_overrides=_overrides(initial_setpoint=eta_d)
     )
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_ctl")
@@ -180,7 +188,7 @@ def test_observer_estimates_each_sensor_sample_once_its_predecessors_thrust_is_k
     ros,
 ) -> None:
     ctx, executor = ros
-    node = ObserverNode(context=ctx, namespace="/t_obs")
+    node = ObserverNode(context=ctx, namespace="/t_obs", parameter_overrides=_overrides())
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_obs")
     pose, twist, applied = (
@@ -221,7 +229,7 @@ def test_allocator_publishes_named_thruster_forces_with_the_same_stamp(ros) -> N
     node = AllocatorNode(
         context=ctx,
         namespace="/t_alloc",
-        parameter_overrides=_params(
+        parameter_overrides=_overrides(
             thrusters__max_thrust_N=[4.0, 4.0, 2.0], publish_allocated=True
         ),
     )
@@ -249,7 +257,7 @@ def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -
     node = PlantNode(
         context=ctx,
         namespace="/t_plant",
-        parameter_overrides=_params(
+        parameter_overrides=_overrides(
             mode="lockstep", initial__eta=eta0, disturbance__d=[1.0, 1.0, 0.1]
         ),
     )
@@ -300,7 +308,7 @@ def test_realtime_plant_watchdog_zeroes_the_thrusters_without_commands_and_resum
     node = PlantNode(
         context=ctx,
         namespace="/t_watchdog",
-        parameter_overrides=_params(mode="realtime", rate_hz=20.0),
+        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
     )
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_watchdog")
@@ -350,7 +358,7 @@ def test_controller_restarts_its_fuzzy_weights_after_an_input_gap(ros) -> None:
     node = ControllerNode(
         context=ctx,
         namespace="/t_gap",
-        parameter_overrides=_params(initial_setpoint=eta_d, fuzzy__enabled=True),
+        parameter_overrides=_overrides(initial_setpoint=eta_d, fuzzy__enabled=True),
     )
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_gap")
@@ -386,7 +394,7 @@ def test_controller_restarts_its_fuzzy_weights_after_an_input_gap(ros) -> None:
 
 def test_observer_restarts_after_an_input_gap_keeping_its_estimate(ros) -> None:
     ctx, executor = ros
-    node = ObserverNode(context=ctx, namespace="/t_ogap")
+    node = ObserverNode(context=ctx, namespace="/t_ogap", parameter_overrides=_overrides())
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_ogap")
     pose, twist, applied = (
@@ -414,3 +422,131 @@ def test_observer_restarts_after_an_input_gap_keeping_its_estimate(ros) -> None:
     assert level == DiagnosticStatus.WARN and values["input_gaps"] == 1
     assert "input gaps (last 4.950 s)" in message
     node.destroy_node()
+
+
+def test_bad_inputs_are_rejected_counted_and_never_reach_the_core(ros) -> None:
+    """NaN, a zero quaternion, a wrong frame, stale and future stamps on the controller's pose
+    input: rejected and reported; the good message of the same stamp is then computed."""
+    import time
+
+    ctx, executor = ros
+    node = ControllerNode(
+        context=ctx,
+        namespace="/t_bad",
+        parameter_overrides=_overrides(initial_setpoint=[1.0, 1.0, 0.0], input_stamp_window_s=2.0),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_bad")
+    pose, twist, dhat = (
+        probe.pub(PoseStamped, "state/pose"),
+        probe.pub(TwistStamped, "state/twist"),
+        probe.pub(WrenchStamped, "disturbance/estimate"),
+    )
+    out = probe.listen(WrenchStamped, "control/wrench")
+    _bring_up(executor, node)
+    probe.wait_matched(executor, pose, twist, dhat)
+    now = time.time_ns()
+    good = pose_msg([0.5, 0.5, 0.1], now)
+    nan = pose_msg([float("nan"), 0.5, 0.1], now)
+    zero_q = pose_msg([0.5, 0.5, 0.1], now)
+    zero_q.pose.orientation.z = zero_q.pose.orientation.w = 0.0
+    frame = pose_msg([0.5, 0.5, 0.1], now, frame_id="map")
+    stale, future = pose_msg([0.5, 0.5, 0.1], now - 10**10), pose_msg([0.5, 0.5, 0.1], now + 10**15)
+    for msg in (nan, zero_q, frame, stale, future):
+        pose.publish(msg)
+        twist.publish(twist_msg([0.0, 0.0, 0.0], stamp_ns(msg)))
+        dhat.publish(wrench_msg([0.0, 0.0, 0.0], stamp_ns(msg)))
+    spin_until(executor, lambda: len(out) > 0, timeout_s=1.0)
+    assert out == []  # none of them reached the controller (the twists and d_hat wait)
+    # the pose of each; the twist and d_hat of the stale and the future stamp
+    assert node._rejected == {"state/pose": 5, "state/twist": 2, "disturbance/estimate": 2}
+    pose.publish(good)
+    assert spin_until(executor, lambda: len(out) == 1)
+    assert stamp_ns(out[0]) == now and np.all(np.isfinite(tau_from_wrench(out[0])))
+    node.publish_diagnostics()
+    twist_bad = twist_msg([float("inf"), 0.0, 0.0], now)
+    twist.publish(twist_bad)
+    assert spin_until(executor, lambda: node._rejected.get("state/twist") == 3)
+    node.destroy_node()
+
+
+@pytest.mark.parametrize(
+    ("build", "reason"),
+    [
+        (lambda m: setattr(m.pose.position, "x", float("nan")), "non-finite position"),
+        (lambda m: setattr(m.pose.orientation, "w", 0.5), "quaternion of norm"),
+        (lambda m: setattr(m.header, "frame_id", "base_link_frd"), "frame_id 'base_link_frd'"),
+        (lambda m: setattr(m.header.stamp, "sec", 10**6), "in the future"),
+        (lambda m: setattr(m.header.stamp, "sec", 0), "stale: stamped"),
+    ],
+)
+def test_every_check_names_its_reason(build: Any, reason: str) -> None:
+    import time
+
+    from dp_hil.ros.checks import problem
+
+    now = time.time_ns() if reason != "in the future" else 0
+    msg = pose_msg([1.0, 2.0, 0.3], now)
+    assert problem(msg, now, 2.0) is None
+    build(msg)
+    found = problem(msg, now, 2.0)
+    assert found is not None and reason in found
+    assert problem(pose_msg([1.0, 2.0, 0.3], 10**6), 0, 0.0) is None  # window 0: no stamp check
+
+
+def test_a_setpoint_too_far_or_not_finite_is_refused_and_the_old_one_kept(ros) -> None:
+    ctx, executor = ros
+    node = ControllerNode(
+        context=ctx,
+        namespace="/t_sp",
+        parameter_overrides=_overrides(initial_setpoint=[1.0, 1.0, 0.0], setpoint_max_step_m=20.0),
+    )
+    executor.add_node(node)
+    from dp_hil.ros.qos import SETPOINT_QOS
+
+    probe = Probe(ctx, executor, "/t_sp")
+    for kind, topic in ((PoseStamped, "state/pose"), (TwistStamped, "state/twist")):
+        probe.pub(kind, topic)
+    probe.pub(WrenchStamped, "disturbance/estimate")
+    probe.listen(WrenchStamped, "control/wrench")
+    setpoint = probe.node.create_publisher(PoseStamped, "setpoint", SETPOINT_QOS)
+    _bring_up(executor, node)
+    assert spin_until(executor, lambda: setpoint.get_subscription_count() > 0)
+    far, nan = pose_msg([1e6, 0.0, 0.0], 0), pose_msg([float("nan"), 0.0, 0.0], 0)
+    near = pose_msg([5.0, -3.0, 0.5], 0)  # stamp 0 (ros2 topic pub's): a command, any stamp
+    setpoint.publish(far)  # depth 1: one at a time
+    assert spin_until(executor, lambda: node._rejected_setpoints == 1)
+    setpoint.publish(nan)
+    assert spin_until(executor, lambda: node._rejected.get("setpoint") == 1)
+    np.testing.assert_allclose(node._eta_d, [1.0, 1.0, 0.0])  # the old one kept
+    setpoint.publish(near)
+    assert spin_until(executor, lambda: not np.allclose(node._eta_d, [1.0, 1.0, 0.0]))
+    np.testing.assert_allclose(node._eta_d, eta_from_pose(near))
+    assert node._rejected_setpoints == 1 and node._rejected == {"setpoint": 1}  # step, NaN
+    level, message, _ = node.health()
+    assert level == DiagnosticStatus.WARN and "1 setpoints rejected" in message
+    node.destroy_node()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("/**:\n  ros__parameters:\n    rate_hzz: 50.0\n", "unknown parameter(s) ['rate_hzz']"),
+        ("/**:\n  ros__parameters:\n    rate_hz: [1\n", "invalid arguments: Couldn't parse params"),
+    ],
+)
+def test_a_node_refuses_a_bad_params_file_in_one_line_exit_2(
+    tmp_path: Any, text: str, message: str
+) -> None:
+    path = tmp_path / "params.yaml"
+    path.write_text(text)
+    out = subprocess.run(
+        [sys.executable, "-m", "dp_plant.plant_node", "--ros-args", "--params-file", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2
+    ours = [line for line in out.stderr.splitlines() if line.startswith("[dp_hil]")]
+    assert len(ours) == 1 and message in ours[0], out.stderr
+    assert "Traceback" not in out.stderr

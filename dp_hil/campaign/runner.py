@@ -13,6 +13,7 @@ import json
 import os
 import sys
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -166,7 +167,10 @@ def run_campaign(
             for keys in batches(unique, batch):
                 cells = [(unique[k].data["name"], unique[k].params) for k in keys]
                 task = run_batch if len(cells) > 1 else _run_one
-                futures[client.submit(task, cells, key=f"cells-{keys[0]}", pure=False)] = keys
+                # a key Dask has never seen: for a key it still holds (another batching of the
+                # same cells, submitted before) it would hand back that task's result
+                name = f"cells-{keys[0][:16]}x{len(keys)}-{uuid.uuid4().hex[:12]}"
+                futures[client.submit(task, cells, key=name, pure=False)] = keys
             for future in as_completed(futures):
                 keys = futures.pop(future)
                 results = future.result()

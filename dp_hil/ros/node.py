@@ -39,6 +39,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from dp_common.params import NodeContract
+from dp_hil.ros.checks import problem
 from dp_hil.ros.param_bridge import ParameterBridge
 from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES
 from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, message_class, publications
@@ -65,11 +66,23 @@ class DpNode(LifecycleNode, Generic[T]):
     def __init__(self, name: str, contract: NodeContract[T], **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.params = ParameterBridge(self, contract, self.on_settings)
+        unknown = sorted(
+            n
+            for n in self._parameter_overrides
+            if n not in self._parameters and not n.startswith("qos_overrides.")
+        )
+        if unknown:  # a typo in a params file would otherwise be ignored silently
+            raise ValueError(
+                f"{name}: unknown parameter(s) {unknown}; the node's parameters are "
+                f"`ros2 param list` / {contract.node_name}'s contract"
+            )
         self.active = False
         self._inputs: dict[str, float | None] = {}
         self._links: list[tuple[str, Callable[[], int], int]] = []
         self._endpoints: list[Publisher | Subscription] = []
         self._reported_unmatched: list[str] | None = None
+        self._rejected: dict[str, int] = {}  # topic -> input messages rejected by the checks
+        self._last_rejection = ""
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
@@ -92,14 +105,40 @@ class DpNode(LifecycleNode, Generic[T]):
         return pub
 
     def subscription(
-        self, topic: str, callback: Callable[[Any], None], writers: int = 1
+        self,
+        topic: str,
+        callback: Callable[[Any], None],
+        writers: int = 1,
+        stamp_window: bool = True,
     ) -> Subscription:
+        """A subscription of a table topic; every message is checked first (`checks.problem`:
+        stamp window, frame, finite values) and a rejected one is counted, reported and never
+        handed to the callback. stamp_window False: an operator's command (the setpoint), not
+        a sample: any stamp."""
         row = BY_NAME[topic]
-        sub = self.create_subscription(message_class(row.type), topic, callback, PROFILES[row.qos])
+
+        def checked(msg: Any) -> None:
+            window = float(getattr(self.settings, "input_stamp_window_s", 0.0))
+            window = window if stamp_window else 0.0
+            now = self.get_clock().now().nanoseconds if window > 0.0 else 0
+            reason = problem(msg, now, window)
+            if reason is None:
+                callback(msg)
+            else:
+                self._reject(topic, reason)
+
+        sub = self.create_subscription(message_class(row.type), topic, checked, PROFILES[row.qos])
         self._endpoints.append(sub)
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
         return sub
+
+    def _reject(self, topic: str, reason: str) -> None:
+        count = self._rejected.get(topic, 0) + 1
+        self._rejected[topic] = count
+        self._last_rejection = f"{topic}: {reason}"
+        if count <= 3 or count % 100 == 0:  # the first ones and then every 100th
+            self.log.warning(f"rejected input #{count} on {topic}: {reason}")
 
     def table_publications(self) -> list[tuple[Any, int]]:
         return publications(self.get_name(), self.params.values)
@@ -203,6 +242,11 @@ class DpNode(LifecycleNode, Generic[T]):
             values[f"age_s[{topic}]"] = "never" if age is None else f"{age:.3f}"
             if self.active and age is not None and age > STALE_AFTER_S:
                 problems.append(f"stale {topic} ({age:.1f} s)")
+        for topic, count in self._rejected.items():
+            values[f"rejected[{topic}]"] = count
+        if self._rejected:
+            total = sum(self._rejected.values())
+            problems.append(f"{total} inputs rejected (last: {self._last_rejection})")
         if problems and level == OK:
             level = WARN
         if problems:
@@ -276,7 +320,12 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     # before rclpy.init: the middleware's threads (receive, event, asynchronous publishing)
     # inherit the class, so none of them waits behind the recorder or the launcher
     rt_note = apply_rt_priority()
-    stop = init_process(args)
+    try:
+        stop = init_process(args)
+    except RuntimeError as exc:  # rcl's RCLError, e.g. a --params-file that is not YAML
+        reason = str(exc).split(", at /")[0].removeprefix("failed to initialize rcl: ")
+        print(f"[dp_hil] invalid arguments: {reason}", file=sys.stderr, flush=True)
+        return EXIT_BAD_PARAMETER
     try:
         node = factory()
     except (ValueError, TypeError, ParameterException) as exc:

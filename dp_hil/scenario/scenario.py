@@ -448,7 +448,13 @@ def read_yaml_mapping(path: str | Path, what: str) -> dict[str, Any]:
 
 def read_scenario_data(path: str | Path) -> dict[str, Any]:
     """The scenario file as a dict (for variants built by overriding keys)."""
-    return read_yaml_mapping(path, "scenario")
+    data = read_yaml_mapping(path, "scenario")
+    if not data:
+        raise ValueError(
+            f"{path}: the scenario file is empty; a scenario names at least its run "
+            "(e.g. copy config/scenarios/paper.yaml)"
+        )
+    return data
 
 
 def merged(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
