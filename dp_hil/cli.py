@@ -664,6 +664,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"dp-hil {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a wrong path, a directory where a file goes, no permission
+        where = exc.filename if exc.filename is not None else ""
+        reason = exc.strerror or type(exc).__name__
+        print(f"dp-hil {args.command}: error: {where}: {reason}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -247,3 +247,60 @@ def test_bag_writer_never_overwrites(tmp_path: Path) -> None:
     (tmp_path / "bag" / "x").write_text("data")
     with pytest.raises(ValueError, match="exists and is not empty; not overwriting"):
         BagWriter(tmp_path / "bag")
+
+
+def test_every_truncation_point_of_a_real_bag_reads_and_repairs_without_losing_the_input(
+    recorded: RunResult, tmp_path: Path
+) -> None:
+    """Every chunk boundary (and a byte either side, and the middle) and 60 other offsets of
+    the recorded bag: read_bag gives what is whole (or one ValueError when nothing is), repair
+    writes a complete bag the mcap library reads back with as many messages, and keeps the
+    truncated input byte for byte."""
+    from dp_hil.bag.bagfile import mcap_path
+
+    source = mcap_path(recorded.out_dir / "bag")
+    data = source.read_bytes()
+    with source.open("rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes  # type: ignore[union-attr]
+    assert len(chunks) >= 3
+    points = set()
+    for c in chunks:
+        start, end = c.chunk_start_offset, c.chunk_start_offset + c.chunk_length
+        points |= {start - 1, start, start + 1, (start + end) // 2, end - 1, end, end + 1}
+    rng = np.random.default_rng(7)
+    points |= {int(x) for x in rng.integers(0, len(data), 60)}
+    points = {p for p in points if 0 <= p < len(data)}
+    unreadable = 0
+    for i, cut in enumerate(sorted(points)):
+        bag = tmp_path / f"cut{i}"
+        bag.mkdir()
+        (bag / "bag_0.mcap").write_bytes(data[:cut])
+        try:
+            contents = read_bag(bag)
+        except ValueError as exc:  # nothing whole at all: said in one line
+            assert "not a readable MCAP file" in str(exc)
+            unreadable += 1
+            continue
+        assert not contents.complete
+        kept, backup = repair(bag)
+        assert kept == len(contents.messages)
+        assert backup.read_bytes() == data[:cut]  # the input is never destroyed
+        with (bag / "bag_0.mcap").open("rb") as f:
+            assert sum(1 for _ in make_reader(f).iter_messages()) == kept
+        assert read_bag(bag).complete
+    assert unreadable < len(points) / 2, (unreadable, len(points))
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["analyze", "{p}"], ["bag", "info", "{p}"], ["bag", "repair", "{p}"], ["replay", "{p}"]],
+)
+def test_a_wrong_path_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    from dp_hil.cli import main
+
+    missing = tmp_path / "no_such_bag"
+    assert main([a.format(p=missing) for a in argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == [f"dp-hil {argv[0]}: error: {missing}: No such file or directory"]

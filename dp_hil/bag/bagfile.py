@@ -13,6 +13,7 @@ No rclpy here: bags are read and repaired on machines without ROS.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -20,7 +21,6 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
@@ -292,8 +292,9 @@ def read_bag(bag: Path) -> BagContents:
                     metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, Footer):
                     complete = True
-        except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
-            # a killed writer: the file ends inside a record; keep what came before it
+        except Exception as exc:
+            # a killed writer: the file ends inside a record (or a chunk); keep what came
+            # before it
             if not messages and not topics:
                 raise ValueError(f"{path}: not a readable MCAP file ({exc})") from exc
     return BagContents(topics, messages, metadata, complete)
@@ -302,14 +303,29 @@ def read_bag(bag: Path) -> BagContents:
 def repair(bag_dir: Path) -> tuple[int, Path]:
     """Rewrite a killed recorder's bag as a complete, indexed MCAP and write metadata.yaml.
 
-    The original file is kept as <name>.mcap.orig. Returns (messages kept, backup path).
+    The new file is written beside the original and renamed into place only once it is
+    complete; the original is kept as <name>.mcap.orig. A failure (a full disk) leaves the
+    original as it was. Returns (messages kept, backup path).
     """
     path = mcap_path(bag_dir)
     contents = read_bag(path)
     backup = path.with_name(path.name + ".orig")
     if backup.exists():
         raise ValueError(f"{backup} exists: this bag was repaired before")
+    fresh = path.with_name(path.name + ".repairing")
+    try:
+        _write_repaired(fresh, contents)
+    except BaseException:
+        fresh.unlink(missing_ok=True)
+        raise
     path.rename(backup)
+    fresh.rename(path)
+    times = [m.log_time for m in contents.messages] or [0]
+    write_metadata(bag_dir, path.name, list(contents.topics.values()), min(times), max(times))
+    return len(contents.messages), backup
+
+
+def _write_repaired(path: Path, contents: BagContents) -> None:
     with path.open("wb") as f:
         writer = Writer(f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start(profile="ros2", library="dp_hil repair")
@@ -334,6 +350,5 @@ def repair(bag_dir: Path) -> tuple[int, Path]:
         for m in sorted(contents.messages, key=lambda m: m.log_time):
             writer.add_message(channel_ids[m.topic], m.log_time, m.data, m.publish_time)
         writer.finish()
-    times = [m.log_time for m in contents.messages] or [0]
-    write_metadata(bag_dir, path.name, list(contents.topics.values()), min(times), max(times))
-    return len(contents.messages), backup
+        f.flush()
+        os.fsync(f.fileno())  # whole on disk before it replaces anything
