@@ -149,6 +149,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             f"`dp-hil bag repair {args.bag}` makes it complete",
             file=sys.stderr,
         )
+    if run.skipped:
+        counts = ", ".join(f"{n} on {t}" for t, n in sorted(run.skipped.items()))
+        print(f"warning: invalid records skipped: {counts}", file=sys.stderr)
     stream = sys.stderr if args.json else sys.stdout
     for line in summary_lines(run.name, metrics):
         print(line, file=stream)

@@ -304,3 +304,39 @@ def test_a_wrong_path_is_one_line_exit_2(
     assert main([a.format(p=missing) for a in argv]) == 2
     err = capsys.readouterr().err.strip()
     assert err.splitlines() == [f"dp-hil {argv[0]}: error: {missing}: No such file or directory"]
+
+
+def test_an_invalid_recorded_record_is_skipped_and_counted_not_fatal(
+    recorded: RunResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The recorded bag again, plus a thrust command with a NaN effort and a record that is not
+    CDR at all: analysis skips both, says so, and gives the same metrics as the clean bag."""
+    from rclpy.serialization import serialize_message
+
+    from dp_hil.cli import main
+    from dp_hil.ros.conversions import joint_state_msg
+
+    clean = read_bag(recorded.out_dir / "bag")
+    bag = tmp_path / "bag"
+    writer = BagWriter(bag, metadata=clean.metadata)
+    for t in clean.topics.values():
+        writer.add_topic(t.name, t.type, t.qos, t.type_hash)
+    command = "/rec/thrust/command"
+    for m in clean.messages:
+        writer.write(m.topic, m.data, m.log_time, m.publish_time)
+    names = ["stern_port", "stern_starboard", "bow"]
+    bad = joint_state_msg(names, [float("nan"), 0.0, 0.0], 10**12)  # a stamp of no sample
+    last = clean.messages[-1].log_time
+    writer.write(command, serialize_message(bad), last + 1)
+    writer.write(command, b"\x00\x01 not cdr", last + 2)
+    writer.close()
+    run, metrics, _ = analyze_bag(bag, tmp_path / "out")
+    assert run.skipped == {"thrust/command": 2}
+    _, reference, _ = analyze_bag(recorded.out_dir / "bag", tmp_path / "ref")
+    assert metrics["final_position_error_m"] == reference["final_position_error_m"]
+    assert (
+        "Invalid records skipped: 2 on thrust/command."
+        in (tmp_path / "out" / "report.md").read_text()
+    )
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "cli")]) == 0
+    assert "warning: invalid records skipped: 2 on thrust/command" in capsys.readouterr().err

@@ -39,7 +39,14 @@ def write_report(
         "",
         f"Bag: `{run.bag}` ({'complete' if run.complete else 'TRUNCATED: repair it'}), "
         f"namespace `{run.namespace}`, {len(run.trajectory.t)} state samples, "
-        f"{run.trajectory.t[-1]:.2f} s.",
+        f"{run.trajectory.t[-1]:.2f} s."
+        + (
+            " Invalid records skipped: "
+            + ", ".join(f"{n} on {t}" for t, n in sorted(run.skipped.items()))
+            + "."
+            if run.skipped
+            else ""
+        ),
         "",
         "## Metrics",
         *_table([(k, v) for k, v in metrics.items() if k != "graph"]),

@@ -45,6 +45,7 @@ class RecordedRun:
     counts: dict[str, int]
     complete: bool
     info: dict[str, Any] = field(default_factory=dict)
+    skipped: dict[str, int] = field(default_factory=dict)  # topic -> invalid records skipped
 
     @property
     def model(self) -> VesselModel:
@@ -85,7 +86,8 @@ def load_run(bag: Path) -> RecordedRun:
         raw.setdefault(topic, [])
     if not raw.get(POSE):
         raise ValueError(f"{bag}: no {ns}/{POSE} messages: nothing to analyse")
-    traj = trajectory_from_samples(raw, plant.config.thruster_names, plant.config.B)
+    skipped: dict[str, int] = {}
+    traj = trajectory_from_samples(raw, plant.config.thruster_names, plant.config.B, skipped)
     setpoints = raw.get(SETPOINT, [])
     if setpoints:
         eta_d = eta_from_pose(deserialize_message(setpoints[-1], PoseStamped))
@@ -103,6 +105,7 @@ def load_run(bag: Path) -> RecordedRun:
         counts={t: i.count for t, i in contents.topics.items()},
         complete=contents.complete,
         info=info,
+        skipped=skipped,
     )
 
 

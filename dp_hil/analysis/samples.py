@@ -34,34 +34,47 @@ from dp_hil.sim.trajectory import Trajectory
 from dp_plant.environment import PART_NAMES
 
 
-def _by_stamp(
-    samples: Sequence[bytes], msg_type: type, convert: Callable[[Any], np.ndarray]
-) -> dict[int, np.ndarray]:
-    out = {}
-    for raw in samples:
-        msg = deserialize_message(raw, msg_type)
-        out[stamp_ns(msg)] = convert(msg)
-    return out
-
-
 def trajectory_from_samples(
-    raw: Mapping[str, Sequence[bytes]], thruster_names: tuple[str, ...], B: FloatArray
+    raw: Mapping[str, Sequence[bytes]],
+    thruster_names: tuple[str, ...],
+    B: FloatArray,
+    skipped: dict[str, int] | None = None,
 ) -> Trajectory:
     """Assemble the run's Trajectory from the recorded raw CDR samples, matched by stamp.
 
     The truth comes from truth/pose and truth/twist; a bag recorded before the sensors existed
     has only state/pose and state/twist, which were the truth then (the estimate is set to it).
+    A record that does not decode or convert (a malformed message, a non-finite command) is
+    skipped and counted in `skipped` (topic -> count): its sample is missing (NaN), the rest
+    of the run is analysed. Of two records with one stamp the first counts, as for the plant.
     """
+    invalid = skipped if skipped is not None else {}
+
+    def _by_stamp(
+        topic: str, samples: Sequence[bytes], msg_type: type, convert: Callable[[Any], Any]
+    ) -> dict[int, np.ndarray]:
+        out: dict[int, np.ndarray] = {}
+        for data in samples:
+            try:
+                msg = deserialize_message(data, msg_type)
+                value = convert(msg)
+            except Exception:
+                invalid[topic] = invalid.get(topic, 0) + 1
+                continue
+            out.setdefault(stamp_ns(msg), value)
+        return out
+
     names = thruster_names
     truth_topics = (TRUTH_POSE, TRUTH_TWIST) if raw.get(TRUTH_POSE) else (POSE, TWIST)
-    poses = _by_stamp(raw[truth_topics[0]], PoseStamped, eta_from_pose)
+    poses = _by_stamp(truth_topics[0], raw[truth_topics[0]], PoseStamped, eta_from_pose)
     stamps = sorted(poses)
     if not stamps:
         raise ValueError(f"no {truth_topics[0]} samples: nothing to analyse")
-    twists = _by_stamp(raw[truth_topics[1]], TwistStamped, nu_from_twist)
-    pose_hats = _by_stamp(raw.get(POSE, []), PoseStamped, eta_from_pose)
-    twist_hats = _by_stamp(raw.get(TWIST, []), TwistStamped, nu_from_twist)
+    twists = _by_stamp(truth_topics[1], raw[truth_topics[1]], TwistStamped, nu_from_twist)
+    pose_hats = _by_stamp(POSE, raw.get(POSE, []), PoseStamped, eta_from_pose)
+    twist_hats = _by_stamp(TWIST, raw.get(TWIST, []), TwistStamped, nu_from_twist)
     parts = _by_stamp(
+        TRUTH_ENVIRONMENT,
         raw.get(TRUTH_ENVIRONMENT, []),
         JointState,
         lambda m: np.array(
@@ -69,13 +82,15 @@ def trajectory_from_samples(
         ),
     )
     nan_parts = np.full(len(PART_NAMES), np.nan)
-    estimates = _by_stamp(raw[DISTURBANCE_ESTIMATE], WrenchStamped, tau_from_wrench)
-    wrenches = _by_stamp(raw[CONTROL_WRENCH], WrenchStamped, tau_from_wrench)
-    commands = _by_stamp(
-        raw[THRUST_COMMAND], JointState, lambda m: thrust_from_joint_state(m, names)
+    estimates = _by_stamp(
+        DISTURBANCE_ESTIMATE, raw[DISTURBANCE_ESTIMATE], WrenchStamped, tau_from_wrench
     )
-    applied = _by_stamp(raw[THRUST_APPLIED], WrenchStamped, tau_from_wrench)
-    truth = _by_stamp(raw[DISTURBANCE_TRUTH], WrenchStamped, tau_from_wrench)
+    wrenches = _by_stamp(CONTROL_WRENCH, raw[CONTROL_WRENCH], WrenchStamped, tau_from_wrench)
+    commands = _by_stamp(
+        THRUST_COMMAND, raw[THRUST_COMMAND], JointState, lambda m: thrust_from_joint_state(m, names)
+    )
+    applied = _by_stamp(THRUST_APPLIED, raw[THRUST_APPLIED], WrenchStamped, tau_from_wrench)
+    truth = _by_stamp(DISTURBANCE_TRUTH, raw[DISTURBANCE_TRUTH], WrenchStamped, tau_from_wrench)
     nan3 = np.full(3, np.nan)
     steps = stamps[:-1]
     eta = np.array([poses[s] for s in stamps])
