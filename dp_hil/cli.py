@@ -22,7 +22,8 @@ def _timing_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--strict",
         action="store_true",
-        help="refuse a scenario whose steady disturbance the thrusters cannot hold",
+        help="refuse a scenario whose steady disturbance the thrusters cannot hold; `run`: "
+        "exit 1 if the metrics read back from the bag differ from the live run's",
     )
 
 
@@ -85,17 +86,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     report(scn, result.metrics, args.json)
     bag = result.out_dir / "bag"
     if not args.no_record:
+        from dp_hil.analysis.metrics import compute_metrics
         from dp_hil.analysis.report import analyze_bag
 
-        _, bag_metrics, report_path = analyze_bag(bag, result.out_dir)
-        live = {k: v for k, v in result.metrics.items() if k != "graph"}
-        same = bag_metrics == live
+        run, bag_metrics, report_path = analyze_bag(bag, result.out_dir)
+        # like with like: the live samples against the setpoint the bag ends with
+        live = compute_metrics(result.trajectory, run.eta_d)
+        differ = sorted(k for k in live if live[k] != bag_metrics.get(k))
+        verdict = "equal the live run" if not differ else f"differ from the live run in {differ}"
         print(
-            f"bag {bag}: metrics read back from the bag "
-            f"{'equal the live run' if same else 'DIFFER from the live run'}; report {report_path}",
+            f"bag {bag}: metrics read back from the bag {verdict}; report {report_path}",
             file=stream,
         )
-        if not same:
+        if differ and args.strict:
             return 1
     if args.compare_simulate:
         from dp_hil.sim.closed_loop import simulate

@@ -375,3 +375,42 @@ def test_lockstep_graph_reproduces_the_pid_baseline(tmp_path: Path, domain_id: i
         np.testing.assert_allclose(
             getattr(run.trajectory, name), getattr(ref, name), rtol=0, atol=1e-9, err_msg=name
         )
+
+
+def test_a_setpoint_changed_mid_run_is_analysed_like_with_like(
+    tmp_path: Path, domain_id: int
+) -> None:
+    """An operator's new setpoint during `dp-hil run`: the run ends rc 0 and the bag's metrics
+    equal the live run's against the setpoint the bag ends with (it was exit 1 before)."""
+    import subprocess
+    import sys
+
+    from geometry_msgs.msg import PoseStamped
+
+    from dp_hil.ros.conversions import pose_msg
+    from dp_hil.ros.qos import SETPOINT_QOS
+
+    env = {**os.environ, **ros_environment(domain_id, 0)}
+    cmd = [sys.executable, "-m", "dp_hil", "run", str(PAPER), "--mode", "lockstep"]
+    cmd += ["--duration", "8", "--namespace", "/spc", "--out", str(tmp_path / "run"), "--quiet"]
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    try:
+        with private_context(domain_id) as ctx:
+            node = Node("operator", namespace="/spc", context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            pub = node.create_publisher(PoseStamped, "setpoint", SETPOINT_QOS)
+            assert spin_until(executor, lambda: pub.get_subscription_count() >= 2, 60.0)
+            time.sleep(2.0)  # the run is under way
+            pub.publish(pose_msg([8.0, 9.0, 0.2], 0))
+            out, _ = proc.communicate(timeout=120)
+            executor.shutdown()
+            node.destroy_node()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    assert "metrics read back from the bag equal the live run" in out, out
+    np.testing.assert_allclose(load_run(tmp_path / "run" / "bag").eta_d, [8.0, 9.0, 0.2])

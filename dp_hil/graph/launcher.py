@@ -393,12 +393,12 @@ def run_graph(
     failed_codes = {name: code for name, code in codes.items() if code != 0}
     if failed_codes:
         raise RunError(f"nodes did not exit cleanly: {failed_codes} (logs in {log_dir})")
-    if record:
+    if record:  # the bag holds at least what the launcher saw (like with like)
         in_bag = metadata_counts(out / "bag")
         short = {
-            t: f"{in_bag.get(absolute(t, ns), 0)}/{c}"
-            for t, c in need.items()
-            if in_bag.get(absolute(t, ns), 0) < c
+            t: f"{in_bag.get(absolute(t, ns), 0)}/{len(monitor.raw[t])}"
+            for t in need
+            if in_bag.get(absolute(t, ns), 0) < len(monitor.raw[t])
         }
         if short:
             raise RunError(f"the bag {out / 'bag'} lacks messages: {short}")
@@ -425,6 +425,10 @@ def run_graph(
     return RunResult(traj, metrics, codes, metrics["graph"]["messages"], run_wall, out)
 
 
+# after the plant's last sample, how long [s] the launcher waits for the rest of the chain
+END_GRACE_S = 1.0
+
+
 def _wait_for_end(
     monitor: RunMonitor,
     scn: Scenario,
@@ -435,11 +439,18 @@ def _wait_for_end(
     run_start: float,
     stall_timeout_s: float,
 ) -> None:
-    """Spin until every chain topic holds the whole run (states 0..N, controls 0..N-1)."""
+    """Spin until every chain topic holds the whole run (states 0..N, controls 0..N-1), or,
+    once the plant has published its last sample, for END_GRACE_S more: in realtime a command
+    that missed its deadline never comes, and the run is complete without it."""
     last_count, last_change, last_print = -1, time.monotonic(), 0.0
+    plant_done_at: float | None = None
     while any(len(monitor.raw[t]) < count for t, count in need.items()):
         spin()
         now = time.monotonic()
+        if TRUTH_POSE in need and len(monitor.raw[TRUTH_POSE]) >= need[TRUTH_POSE]:
+            plant_done_at = now if plant_done_at is None else plant_done_at
+            if now - plant_done_at > END_GRACE_S:
+                return
         count = len(monitor.raw[POSE])
         if count != last_count:
             last_count, last_change = count, now
