@@ -70,6 +70,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             progress=None if args.quiet else sys.stderr,
             rt_priority=args.rt_priority,
             record=not args.no_record,
+            on_node_exit=args.on_node_exit,
         )
     except RunError as exc:
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
@@ -83,6 +84,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"p99 {graph['latency_p99_ms']} ms; artefacts in {result.out_dir}",
         file=stream,
     )
+    for event in graph.get("node_events", []):
+        print(f"  event at sample {event['sample']}: {event['message']}", file=stream)
     report(scn, result.metrics, args.json)
     bag = result.out_dir / "bag"
     if not args.no_record:
@@ -519,6 +522,13 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--namespace", default="/cs2", help="vessel namespace (default /cs2)")
     p_run.add_argument("--quiet", action="store_true", help="no progress lines")
     p_run.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p_run.add_argument(
+        "--on-node-exit",
+        choices=("abort", "continue", "respawn"),
+        default="respawn",
+        help="a control-side node that exits during the run: abort, continue without it (the "
+        "plant's watchdog: zero thrust), or respawn it (default); the plant always aborts",
+    )
     p_run.add_argument(
         "--compare-simulate",
         action="store_true",

@@ -414,3 +414,44 @@ def test_a_setpoint_changed_mid_run_is_analysed_like_with_like(
     assert proc.returncode == 0, out
     assert "metrics read back from the bag equal the live run" in out, out
     np.testing.assert_allclose(load_run(tmp_path / "run" / "bag").eta_d, [8.0, 9.0, 0.2])
+
+
+@pytest.mark.parametrize("policy", ["respawn", "abort"])
+def test_a_killed_controller_is_respawned_and_control_resumes_or_the_run_aborts(
+    tmp_path: Path, domain_id: int, policy: str
+) -> None:
+    """kill -9 of the controller 4 s into a realtime run: respawned, the plant's watchdog held
+    zero thrust meanwhile, the run finishes with every sample and both events in the bag; with
+    abort the run ends with the exit named."""
+    import subprocess
+    import threading
+
+    from dp_hil.bag.bagfile import read_bag
+
+    ns = f"/kill_{policy}"
+    scn = load_scenario(PAPER).with_timing(duration_s=10.0, rate_hz=20.0)
+    pattern = f"__ns:={ns} -r __node:=controller"
+    killer = threading.Timer(4.0, lambda: subprocess.run(["pkill", "-9", "-f", pattern]))
+    killer.start()
+    try:
+        if policy == "abort":
+            with pytest.raises(RunError, match="node controller exited with code -9"):
+                run_graph(scn, "realtime", tmp_path, domain_id, ns, None, on_node_exit=policy)
+            return
+        result = run_graph(scn, "realtime", tmp_path, domain_id, ns, None, on_node_exit=policy)
+    finally:
+        killer.cancel()
+    events = result.metrics["graph"]["node_events"]
+    assert [e["message"] for e in events] == [
+        "controller exited with code -9",
+        "controller respawned and active",
+    ]
+    assert result.metrics["graph"]["watchdog_events"] >= 1
+    assert len(result.trajectory.t) == scn.steps + 1
+    final = result.metrics["final_position_error_m"]
+    assert final < 2.0, final  # control resumed: 7.07 m at the start, ~0.7 m undisturbed
+    in_bag = [
+        m for m in read_bag(tmp_path / "bag").by_topic("/diagnostics") if b"launcher" in m.data
+    ]
+    assert len(in_bag) == 2
+    assert (tmp_path / "logs" / "controller.1.log").exists()

@@ -73,6 +73,11 @@ DUPLICATE_SETTLE_S = 0.25
 DISCOVERY_PROFILE = Path(__file__).with_name("fastdds_discovery.xml")
 PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 STOP_TIMEOUT_S = 10.0
+# what the launcher does when a node process exits during the run (after bring-up)
+ON_NODE_EXIT = ("abort", "continue", "respawn")
+RESPAWNABLE = ("observer", "controller", "allocator")  # the plant and the recorder: abort
+MAX_RESPAWNS = 3
+EXIT_BAD_PARAMETER = 2  # a node refused its parameters: a respawn would only refuse them again
 RECORDER_STOP_TIMEOUT_S = 60.0
 _PR_SET_PDEATHSIG = 1
 
@@ -118,9 +123,14 @@ def ros_environment(domain_id: int | None, rt_priority: int = 0) -> dict[str, st
 
 
 def start_node(
-    name: str, namespace: str, params_file: Path, env: dict[str, str], log_dir: Path
+    name: str,
+    namespace: str,
+    params_file: Path,
+    env: dict[str, str],
+    log_dir: Path,
+    log_name: str | None = None,
 ) -> NodeProcess:
-    log_path = log_dir / f"{name}.log"
+    log_path = log_dir / f"{log_name or name}.log"
     log = log_path.open("w")
     cmd = [
         sys.executable,
@@ -211,6 +221,26 @@ class RunMonitor(Node):
         )
         self._setpoint_pub = self.create_publisher(PoseStamped, SETPOINT, SETPOINT_QOS)
         self._setpoint = scn.eta_d
+        self._events_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.events: list[dict[str, Any]] = []
+
+    def event(self, level: str, message: str, **values: Any) -> None:
+        """A fault ("error") or a recovery ("ok"): kept for the metrics and published on
+        /diagnostics as dp_hil/launcher, so the bag has it."""
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+        samples = len(self.raw[TRUTH_POSE]) if TRUTH_POSE in self.raw else 0
+        self.events.append({"level": level, "message": message, "sample": samples, **values})
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.ERROR if level == "error" else DiagnosticStatus.OK,
+            name="dp_hil/launcher",
+            message=message,
+            hardware_id=self.get_namespace(),
+            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+        )
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._events_pub.publish(msg)
 
     def report(self, node: str) -> NodeReport:
         return self.reports.setdefault(node, NodeReport())
@@ -264,12 +294,21 @@ def run_graph(
     param_overrides: dict[str, dict[str, Any]] | None = None,
     rt_priority: int = 0,
     record: bool = True,
+    on_node_exit: str = "respawn",
 ) -> RunResult:
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
     param_overrides: per-node parameter values applied on top of the scenario's.
     record: also run the recorder (started and configured first, stopped first) into <out>/bag.
+    on_node_exit: when a control-side node (observer, controller, allocator) exits during the
+    run: abort the run, continue without it (the plant's watchdog holds the safe state), or
+    respawn it (at most MAX_RESPAWNS times; it is configured and activated again and control
+    resumes). The plant or the recorder exiting, a node refusing its parameters, or any exit
+    during bring-up always aborts. Each fault and recovery is an event on /diagnostics
+    (dp_hil/launcher, so in the bag) and in metrics["graph"]["node_events"].
     """
+    if on_node_exit not in ON_NODE_EXIT:
+        raise ValueError(f"on_node_exit must be one of {list(ON_NODE_EXIT)}, got {on_node_exit!r}")
     out = out_dir or default_out_dir(scn, mode)
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -313,17 +352,64 @@ def run_graph(
                 for n in names
             }
 
+            running = False  # brought up: from now on a control-side exit follows on_node_exit
+            respawns: dict[str, int] = {}
+            pending: list[str] = []  # exited, to respawn
+            gone: set[str] = set()  # exited, the run continues without them
+
             def spin() -> None:
                 executor.spin_once(timeout_sec=0.02)
                 if stop.requested:
                     raise RunError("interrupted")
-                for p in procs.values():
+                for p in list(procs.values()):
                     code = p.popen.poll()
-                    if code is not None:
+                    if code is None:
+                        continue
+                    handled = (
+                        running
+                        and on_node_exit != "abort"
+                        and p.name in RESPAWNABLE
+                        and code != EXIT_BAD_PARAMETER
+                        and respawns.get(p.name, 0) < MAX_RESPAWNS
+                    )
+                    if not handled:
                         raise RunError(
                             f"node {p.name} exited with code {code} during the run; "
                             f"its log {p.log_path}:\n{p.tail()}"
                         )
+                    del procs[p.name]
+                    p.log.close()
+                    assert monitor is not None
+                    monitor.event(
+                        "error", f"{p.name} exited with code {code}", node=p.name, code=code
+                    )
+                    print(f"[launcher] {p.name} exited with code {code}", file=sys.stderr)
+                    if on_node_exit == "respawn":
+                        pending.append(p.name)
+                    else:
+                        gone.add(p.name)
+
+            def revive() -> None:
+                """Start, configure and activate what exited (on_node_exit respawn)."""
+                while pending:
+                    name = pending.pop(0)
+                    respawns[name] = respawns.get(name, 0) + 1
+                    procs[name] = start_node(
+                        name, ns, params_file, env, log_dir, f"{name}.{respawns[name]}"
+                    )
+                    until = time.monotonic() + connect_timeout_s
+                    try:
+                        graph.wait_fresh(name, until)
+                        if not graph.transition(name, "configure", until):
+                            raise LifecycleError(f"{ns}/{name} refused to configure")
+                        graph.transition_until(name, "activate", until)
+                    except LifecycleError as exc:
+                        raise RunError(f"respawning {name}: {exc}") from exc
+                    assert monitor is not None
+                    monitor.event(
+                        "ok", f"{name} respawned and active", node=name, respawn=respawns[name]
+                    )
+                    print(f"[launcher] {name} respawned ({respawns[name]})", file=sys.stderr)
 
             def wait(
                 what: str, done: Callable[[], bool], until: float, detail: Callable[[], str]
@@ -354,8 +440,11 @@ def run_graph(
                 failed = next((p for n, p in procs.items() if n in str(exc)), None)
                 tail = f"; its log {failed.log_path}:\n{failed.tail()}" if failed else ""
                 raise RunError(f"graph did not come up: {exc}{tail}") from exc
+            running = True
             run_start = time.monotonic()
-            _wait_for_end(monitor, scn, need, spin, progress, lockstep, run_start, stall_timeout_s)
+            _wait_for_end(
+                monitor, scn, need, spin, revive, progress, lockstep, run_start, stall_timeout_s
+            )
             run_wall = time.monotonic() - run_start
             # the plant deactivates itself after its last step; then the control side goes to
             # its safe state too, and each node's deactivation publishes its final report
@@ -365,8 +454,8 @@ def run_graph(
                     if time.monotonic() > until:
                         raise RunError("the plant did not deactivate after its last step")
                     spin()
-                received = {n: monitor.report(n).received for n in NODE_MODULES}
-                for name in ("observer", "controller", "allocator"):
+                received = {n: monitor.report(n).received for n in NODE_MODULES if n not in gone}
+                for name in (n for n in ("observer", "controller", "allocator") if n not in gone):
                     if not graph.transition(name, "deactivate", until):
                         raise RunError(f"{ns}/{name} refused to deactivate at the end of the run")
                 wait(
@@ -419,6 +508,8 @@ def run_graph(
         },
         "messages": {topic: len(samples) for topic, samples in monitor.raw.items()},
         "omega_hat_max_abs": monitor.report("controller").number("omega_hat_max_abs"),
+        "watchdog_events": monitor.plant.integer("watchdog_events"),
+        "node_events": monitor.events,
     }
     traj.save_npz(str(out / "trajectory.npz"))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
@@ -434,6 +525,7 @@ def _wait_for_end(
     scn: Scenario,
     need: dict[str, int],
     spin: Callable[[], None],
+    revive: Callable[[], None],
     progress: TextIO | None,
     lockstep: bool,
     run_start: float,
@@ -446,6 +538,7 @@ def _wait_for_end(
     plant_done_at: float | None = None
     while any(len(monitor.raw[t]) < count for t, count in need.items()):
         spin()
+        revive()
         now = time.monotonic()
         if TRUTH_POSE in need and len(monitor.raw[TRUTH_POSE]) >= need[TRUTH_POSE]:
             plant_done_at = now if plant_done_at is None else plant_done_at

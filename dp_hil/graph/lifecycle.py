@@ -32,6 +32,7 @@ TRANSITIONS = {
     "shutdown": Transition.TRANSITION_INACTIVE_SHUTDOWN,
 }
 INACTIVE = State.PRIMARY_STATE_INACTIVE
+UNCONFIGURED = State.PRIMARY_STATE_UNCONFIGURED
 RETRY_S = 0.1
 # the order of activation: the control side first, the recorder, the plant (the clock) last
 ACTIVATION_ORDER = ("observer", "controller", "allocator", "recorder", "plant")
@@ -97,6 +98,18 @@ class ManagedGraph:
         future = client.call_async(request)
         self._wait(f"{what}: no answer", future.done, deadline)
         return future.result()
+
+    def wait_fresh(self, name: str, deadline: float) -> None:
+        """Until a (re)started node answers get_state as unconfigured: right after a node died
+        discovery may still show its services, and a request to them is never answered."""
+        while True:
+            try:
+                if self.state(name, min(deadline, time.monotonic() + 1.0)) == UNCONFIGURED:
+                    return
+            except LifecycleError:
+                pass
+            if time.monotonic() > deadline:
+                raise LifecycleError(f"{name}: no fresh lifecycle services")
 
     def state(self, name: str, deadline: float) -> int:
         response = self._call(self._get[name], GetState.Request(), f"{name} get_state", deadline)
