@@ -416,7 +416,7 @@ def test_a_setpoint_changed_mid_run_is_analysed_like_with_like(
     np.testing.assert_allclose(load_run(tmp_path / "run" / "bag").eta_d, [8.0, 9.0, 0.2])
 
 
-@pytest.mark.parametrize("policy", ["respawn", "abort"])
+@pytest.mark.parametrize("policy", ["respawn", "continue", "abort"])
 def test_a_killed_controller_is_respawned_and_control_resumes_or_the_run_aborts(
     tmp_path: Path, domain_id: int, policy: str
 ) -> None:
@@ -442,6 +442,12 @@ def test_a_killed_controller_is_respawned_and_control_resumes_or_the_run_aborts(
     finally:
         killer.cancel()
     events = result.metrics["graph"]["node_events"]
+    if policy == "continue":  # no controller any more: the watchdog's zero thrust to the end
+        assert [e["message"] for e in events] == ["controller exited with code -9"]
+        assert len(result.trajectory.t) == scn.steps + 1  # the plant finished
+        after = events[0]["sample"] + 3
+        np.testing.assert_array_equal(result.trajectory.tau_applied[after:], 0.0)
+        return
     assert [e["message"] for e in events] == [
         "controller exited with code -9",
         "controller respawned and active",
