@@ -34,6 +34,7 @@ from dp_plant.sensors import SensorConfig
 
 MODES = ("lockstep", "realtime")
 TIMEOUT_ACTIONS = ("zero", "hold")  # after command_timeout_periods without a valid command
+STRANGER_ACTIONS = ("safe", "report")  # another publisher on thrust/command than the allocator
 
 
 def period_ns(rate_hz: float) -> int:
@@ -55,6 +56,7 @@ class PlantSettings:
     command_timeout_periods: int = 3  # realtime: periods without a valid command -> safe action
     command_timeout_action: str = "zero"  # zero thrust (safe state) or hold the last command
     input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
+    stranger_action: str = "safe"  # ignore every command while a stranger publishes them
 
 
 def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
@@ -107,6 +109,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         command_timeout_periods=int(v["command_timeout_periods"]),
         command_timeout_action=str(v["command_timeout_action"]),
         input_stamp_window_s=float(v["input_stamp_window_s"]),
+        stranger_action=str(v["stranger_action"]),
     )
 
 
@@ -269,6 +272,13 @@ PLANT = NodeContract(
             "zero",
             "what the thrusters do when the command watchdog fires: zero (safe state) or hold",
             choices=TIMEOUT_ACTIONS,
+        ),
+        ParamSpec(
+            "stranger_action",
+            "safe",
+            "a publisher on thrust/command other than this namespace's allocator: safe (ignore "
+            "every command while it is there: the watchdog's safe state) or report (ERROR only)",
+            choices=STRANGER_ACTIONS,
         ),
         ParamSpec(
             "lockstep_timeout_s",

@@ -64,6 +64,7 @@ class Probe:
 
     def __init__(self, ctx: Any, executor: SingleThreadedExecutor, ns: str) -> None:
         self.node = Node("probe", namespace=ns, context=ctx)
+        self.executor = executor
         executor.add_node(self.node)
         self.received: dict[str, list[Any]] = {}
 
@@ -74,6 +75,13 @@ class Probe:
         box: list[Any] = []
         self.node.create_subscription(msg_type, topic, box.append, CHAIN_QOS)
         return box
+
+    def commander(self, name: str = "allocator") -> Any:
+        """A thrust/command publisher on a node of its own: the plant accepts commands only
+        from this namespace's allocator node."""
+        node = Node(name, namespace=self.node.get_namespace(), context=self.node.context)
+        self.executor.add_node(node)
+        return node.create_publisher(JointState, "thrust/command", CHAIN_QOS)
 
     def wait_matched(self, executor: SingleThreadedExecutor, *pubs: Any) -> None:
         assert spin_until(executor, lambda: all(p.get_subscription_count() > 0 for p in pubs))
@@ -273,7 +281,7 @@ def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -
     twists = probe.listen(TwistWithCovarianceStamped, "sensors/twist")
     truth = probe.listen(PoseStamped, "truth/pose")
     applied = probe.listen(WrenchStamped, "thrust/applied")
-    command = probe.pub(JointState, "thrust/command")
+    command = probe.commander()
     assert spin_until(executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
     assert spin_until(executor, lambda: len(poses) >= 1)
     assert stamp_ns(poses[0]) == 0
@@ -313,7 +321,7 @@ def test_realtime_plant_watchdog_zeroes_the_thrusters_without_commands_and_resum
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_watchdog")
     applied = probe.listen(WrenchStamped, "thrust/applied")
-    command = probe.pub(JointState, "thrust/command")
+    command = probe.commander()
     names, u = ["stern_port", "stern_starboard", "bow"], [1.0, 1.0, 0.5]
     first: list[int] = []
     gap = range(10, 20)
@@ -550,3 +558,58 @@ def test_a_node_refuses_a_bad_params_file_in_one_line_exit_2(
     ours = [line for line in out.stderr.splitlines() if line.startswith("[dp_hil]")]
     assert len(ours) == 1 and message in ours[0], out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_a_strangers_commands_are_never_applied_and_the_plant_resumes_when_it_is_gone(ros) -> None:
+    """A second node publishing thrust/command at the right stamps (9 N each): reported as an
+    ERROR naming it, no command applied while it is there (the watchdog's zero thrust), the
+    allocator's commands applied again once it is gone."""
+    ctx, executor = ros
+    node = PlantNode(
+        context=ctx,
+        namespace="/t_stranger",
+        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_stranger")
+    applied = probe.listen(WrenchStamped, "thrust/applied")
+    command = probe.commander()
+    names, u, evil = ["stern_port", "stern_starboard", "bow"], [1.0, 1.0, 0.5], [9.0, 9.0, 9.0]
+    first: list[int] = []
+    intruder: list[Any] = []
+
+    def answer(msg: PoseWithCovarianceStamped) -> None:
+        stamp = stamp_ns(msg)
+        first.append(first[0] if first else stamp)
+        k = (stamp - first[0]) // 50_000_000
+        if k == 10:
+            stranger = Node("intruder", namespace="/elsewhere", context=ctx)
+            pub = stranger.create_publisher(JointState, "/t_stranger/thrust/command", CHAIN_QOS)
+            intruder.extend([stranger, pub])
+        if intruder and k < 30:
+            intruder[1].publish(joint_state_msg(names, evil, stamp))  # first, at the right stamp
+        if k == 30 and intruder:
+            intruder[0].destroy_node()
+            intruder.clear()
+        command.publish(joint_state_msg(names, u, stamp))
+
+    probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
+    _bring_up(executor, node)
+    errors: list[str] = []
+
+    def watch() -> bool:
+        level, message, _ = node.health()
+        if level == DiagnosticStatus.ERROR:
+            errors.append(message)
+        return len(applied) >= 45
+
+    assert spin_until(executor, watch, timeout_s=15.0)
+    taus = [tau_from_wrench(m) for m in applied]
+    full, bad = PlantConfig().B @ np.array(u), PlantConfig().B @ np.array(evil)
+    assert not any(np.allclose(t, bad) for t in taus)  # never a stranger's command
+    assert any(np.allclose(t, 0.0) for t in taus[12:30])  # the safe state meanwhile
+    np.testing.assert_allclose(taus[-1], full)  # resumed once it was gone
+    assert any("stranger on thrust/command: /elsewhere/intruder (GID" in e for e in errors)
+    _, _, values = node.health()
+    assert values["stranger_events"] >= 1 and values["commands_ignored_for_strangers"] > 0
+    node.destroy_node()
