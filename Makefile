@@ -37,4 +37,4 @@ colcon: $(STAMP)
 	$(VENV)/bin/colcon build --base-paths . --build-base build --install-base install
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) build install log .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -481,7 +481,7 @@ def test_bad_inputs_are_rejected_counted_and_never_reach_the_core(ros) -> None:
 @pytest.mark.parametrize(
     ("build", "reason"),
     [
-        (lambda m: setattr(m.pose.position, "x", float("nan")), "non-finite position"),
+        (lambda m: setattr(m.pose.position, "x", float("nan")), "non-finite or absurd position"),
         (lambda m: setattr(m.pose.orientation, "w", 0.5), "quaternion of norm"),
         (lambda m: setattr(m.header, "frame_id", "base_link_frd"), "frame_id 'base_link_frd'"),
         (lambda m: setattr(m.header.stamp, "sec", 10**6), "in the future"),

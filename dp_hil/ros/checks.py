@@ -27,16 +27,18 @@ from sensor_msgs.msg import JointState
 from dp_hil.ros.conversions import BODY_FRAME, NO_DATA, WORLD_FRAME
 
 QUATERNION_TOLERANCE = 0.01  # | |q| - 1 | above this is not an orientation
+MAX_ABS = 1e9  # a position [m], velocity or force beyond this is not a measurement of a ship
 DEFAULT_WINDOW_S = 2.0
 
 
 def _finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)
+    """Finite and of a magnitude a ship's state or load can have (MAX_ABS)."""
+    return all(math.isfinite(v) and abs(v) <= MAX_ABS for v in values)
 
 
 def _pose(p: Any) -> str | None:
     if not _finite(p.position.x, p.position.y, p.position.z):
-        return "non-finite position"
+        return "non-finite or absurd position"
     q = p.orientation
     if not _finite(q.x, q.y, q.z, q.w):
         return "non-finite orientation"
@@ -48,7 +50,7 @@ def _pose(p: Any) -> str | None:
 
 def _twist(t: Any) -> str | None:
     if not _finite(t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z):
-        return "non-finite velocity"
+        return "non-finite or absurd velocity"
     return None
 
 
@@ -70,11 +72,11 @@ def _values(msg: Any) -> str | None:
     if isinstance(msg, WrenchStamped):
         w = msg.wrench
         ok = _finite(w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z)
-        return None if ok else "non-finite wrench"
+        return None if ok else "non-finite or absurd wrench"
     if isinstance(msg, JointState):
         if len(msg.effort) != len(msg.name):
             return f"{len(msg.name)} names but {len(msg.effort)} effort values"
-        return None if _finite(*msg.effort) else "non-finite effort"
+        return None if _finite(*msg.effort) else "non-finite or absurd effort"
     return None
 
 
