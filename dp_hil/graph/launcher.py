@@ -39,7 +39,7 @@ from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import metadata_counts
 from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, ManagedGraph
 from dp_hil.ros.conversions import eta_from_pose, pose_msg
-from dp_hil.ros.node import RT_PRIORITY_ENV, StopFlag
+from dp_hil.ros.node import ERROR, OK, RT_PRIORITY_ENV, StopFlag, diagnostics_msg
 from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.ros.topics import (
     DIAGNOSTICS,
@@ -227,20 +227,10 @@ class RunMonitor(Node):
     def event(self, level: str, message: str, **values: Any) -> None:
         """A fault ("error") or a recovery ("ok"): kept for the metrics and published on
         /diagnostics as dp_hil/launcher, so the bag has it."""
-        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-
         samples = len(self.raw[TRUTH_POSE]) if TRUTH_POSE in self.raw else 0
         self.events.append({"level": level, "message": message, "sample": samples, **values})
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.ERROR if level == "error" else DiagnosticStatus.OK,
-            name="dp_hil/launcher",
-            message=message,
-            hardware_id=self.get_namespace(),
-            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
-        )
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._events_pub.publish(msg)
+        code = ERROR if level == "error" else OK
+        self._events_pub.publish(diagnostics_msg(self, code, "dp_hil/launcher", message, values))
 
     def report(self, node: str) -> NodeReport:
         return self.reports.setdefault(node, NodeReport())

@@ -251,22 +251,31 @@ class DpNode(LifecycleNode, Generic[T]):
             level = WARN
         if problems:
             message = "; ".join([*problems, message])
-        status = DiagnosticStatus(
-            level=level,
-            name=f"dp_hil/{self.get_name()}",
-            message=message,
-            hardware_id=self.get_namespace(),
-            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+        self._diag_pub.publish(
+            diagnostics_msg(self, level, f"dp_hil/{self.get_name()}", message, values)
         )
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(msg)
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
         """After a stop request, before finish(): take what is still queued (the recorder)."""
 
     def finish(self) -> None:
         """Last words before the node is destroyed (e.g. a summary in the log)."""
+
+
+def diagnostics_msg(
+    node: Any, level: Any, name: str, message: str, values: dict[str, Any]
+) -> DiagnosticArray:
+    """One status of `node` (its namespace the hardware id), stamped by its clock."""
+    status = DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id=node.get_namespace(),
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+    )
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp = node.get_clock().now().to_msg()
+    return msg
 
 
 def apply_rt_priority() -> str:
