@@ -12,6 +12,7 @@ from typing import Any
 
 from dp_allocation.allocation import METHODS, AllocationConfig
 from dp_common.params import (
+    STRANGER_SPEC,
     WINDOW_SPEC,
     NodeContract,
     ParamSpec,
@@ -28,6 +29,7 @@ class AllocatorSettings:
     config: AllocationConfig
     publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
     input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
+    stranger_action: str = "safe"  # a stranger on a chain input: ignore it (safe) or report
 
 
 def build(v: Mapping[str, Any]) -> AllocatorSettings:
@@ -36,7 +38,12 @@ def build(v: Mapping[str, Any]) -> AllocatorSettings:
         str(v["allocation.method"]),
         tuple(vector("allocation.weights", v["allocation.weights"], 3)),
     )
-    return AllocatorSettings(cfg, bool(v["publish_allocated"]), float(v["input_stamp_window_s"]))
+    return AllocatorSettings(
+        cfg,
+        bool(v["publish_allocated"]),
+        float(v["input_stamp_window_s"]),
+        str(v["stranger_action"]),
+    )
 
 
 ALLOCATOR = NodeContract(
@@ -44,6 +51,7 @@ ALLOCATOR = NodeContract(
     (
         *thruster_specs("allocation limit (may differ from the physical one)"),
         WINDOW_SPEC,
+        STRANGER_SPEC,
         ParamSpec(
             "allocation.weights",
             flat(default_of(AllocationConfig, "weights")),

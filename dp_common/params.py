@@ -236,6 +236,18 @@ WINDOW_SPEC = ParamSpec(
     86400.0,
 )
 
+# One source per chain topic: a publisher on a node's input other than the one the topic table
+# names (this namespace's plant, observer, controller or allocator) is a stranger.
+STRANGER_ACTIONS = ("safe", "report")
+STRANGER_SPEC = ParamSpec(
+    "stranger_action",
+    "safe",
+    "a publisher on one of the node's chain inputs other than the node the topic table names "
+    "(a stranger on the domain, a second endpoint): safe (ignore that input while it is there; "
+    "the plant's watchdog then applies its safe action) or report (ERROR only)",
+    choices=STRANGER_ACTIONS,
+)
+
 # A control-side node restarts its adaptive and estimator states after a gap in its inputs.
 GAP_SPEC = ParamSpec(
     "max_gap_periods",

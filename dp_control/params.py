@@ -16,6 +16,7 @@ import numpy as np
 from dp_common.arrays import FloatArray
 from dp_common.params import (
     GAP_SPEC,
+    STRANGER_SPEC,
     WINDOW_SPEC,
     NodeContract,
     ParamSpec,
@@ -64,6 +65,7 @@ class ControllerSettings:
     max_gap_periods: int = 10  # inputs further apart (in sample periods) are a gap
     setpoint_max_step_m: float = 50.0  # a setpoint further from the vessel is refused
     input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
+    stranger_action: str = "safe"  # a stranger on a chain input: ignore it (safe) or report
 
 
 def build(v: Mapping[str, Any]) -> ControllerSettings:
@@ -97,6 +99,7 @@ def build(v: Mapping[str, Any]) -> ControllerSettings:
         int(v["max_gap_periods"]),
         positive("setpoint_max_step_m", v["setpoint_max_step_m"]),
         float(v["input_stamp_window_s"]),
+        str(v["stranger_action"]),
     )
 
 
@@ -150,6 +153,7 @@ CONTROLLER = NodeContract(
         ),
         GAP_SPEC,
         WINDOW_SPEC,
+        STRANGER_SPEC,
         ParamSpec(
             "setpoint_max_step_m",
             50.0,

@@ -11,6 +11,7 @@ import numpy as np
 from dp_common.params import (
     GAP_SPEC,
     SENSOR_SPECS,
+    STRANGER_SPEC,
     WINDOW_SPEC,
     NodeContract,
     ParamSpec,
@@ -39,6 +40,7 @@ class ObserverSettings:
     rate_hz: float  # the plant's rate: the sensor schedule; the node checks the stamps by it
     max_gap_periods: int = 10  # samples further apart are a gap: the estimators restart
     input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
+    stranger_action: str = "safe"  # a stranger on a chain input: ignore it (safe) or report
 
 
 # estimator field -> (parameter after "estimator.", description)
@@ -86,6 +88,7 @@ def build(v: Mapping[str, Any]) -> ObserverSettings:
         positive("rate_hz", v["rate_hz"]),
         int(v["max_gap_periods"]),
         float(v["input_stamp_window_s"]),
+        str(v["stranger_action"]),
     )
 
 
@@ -102,6 +105,7 @@ OBSERVER = NodeContract(
         ParamSpec("enabled", True, "false: publish d_hat = 0 (controller without observer)"),
         GAP_SPEC,
         WINDOW_SPEC,
+        STRANGER_SPEC,
         ParamSpec(
             "thrust_source",
             "applied",

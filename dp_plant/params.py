@@ -16,6 +16,7 @@ import numpy as np
 from dp_common.arrays import FloatArray
 from dp_common.params import (
     SENSOR_SPECS,
+    STRANGER_SPEC,
     WINDOW_SPEC,
     NodeContract,
     ParamSpec,
@@ -34,7 +35,6 @@ from dp_plant.sensors import SensorConfig
 
 MODES = ("lockstep", "realtime")
 TIMEOUT_ACTIONS = ("zero", "hold")  # after command_timeout_periods without a valid command
-STRANGER_ACTIONS = ("safe", "report")  # another publisher on thrust/command than the allocator
 
 
 def period_ns(rate_hz: float) -> int:
@@ -273,13 +273,7 @@ PLANT = NodeContract(
             "what the thrusters do when the command watchdog fires: zero (safe state) or hold",
             choices=TIMEOUT_ACTIONS,
         ),
-        ParamSpec(
-            "stranger_action",
-            "safe",
-            "a publisher on thrust/command other than this namespace's allocator: safe (ignore "
-            "every command while it is there: the watchdog's safe state) or report (ERROR only)",
-            choices=STRANGER_ACTIONS,
-        ),
+        STRANGER_SPEC,
         ParamSpec(
             "lockstep_timeout_s",
             5.0,

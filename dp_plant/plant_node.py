@@ -16,10 +16,10 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
   the cause; the first valid command ends it (logged with the number of periods lost).
 - lockstep: step k is integrated when the command for k arrives; a command missing for
   lockstep_timeout_s is reported (log + /diagnostics) and the plant keeps waiting.
-- one source per command path: the only publisher thrust/command may have is this namespace's
-  allocator node. Any other (a stranger on the domain, a second endpoint) is an ERROR naming its
-  node and endpoint GID; with stranger_action safe (default) every command is ignored while it is
-  there (the watchdog's safe state), checked on each command, so none of its commands is applied.
+- one source per command path (dp_hil.ros.node): the only publisher thrust/command may have is
+  this namespace's allocator node. Any other (a stranger on the domain, a second endpoint) is an
+  ERROR naming its node and endpoint GID; with stranger_action safe (default) every command is
+  ignored while it is there (the watchdog's safe state), so none of its commands is applied.
 - deactivate (safe state): the thrusters go to zero. The period in progress is completed with
   zero thrust (realtime: at its tick, so within one period; lockstep: at once), its
   thrust/applied says so, and the loop pauses until the next activation.
@@ -111,9 +111,6 @@ class PlantNode(DpNode[PlantSettings]):
         self._missing = 0  # realtime: periods in a row without a valid command
         self._watchdog_events = 0
         self._watchdog_steps = 0
-        self._strangers: list[str] = []  # "node (GID)" of publishers that are not the allocator
-        self._stranger_events = 0
-        self._ignored_for_strangers = 0
         self._tick_timer: Timer | None = None
         self._clock_pub: Publisher | None = None
 
@@ -188,35 +185,10 @@ class PlantNode(DpNode[PlantSettings]):
         self._pose_pub.publish(pose_msg(eta, stamp))
         self._twist_pub.publish(twist_msg(nu, stamp))
 
-    def _check_sources(self) -> list[str]:
-        """The publishers on thrust/command that are not this namespace's allocator (one
-        endpoint); reported once when they appear and when they are gone."""
-        topic = self.resolve_topic_name(THRUST_COMMAND)
-        ns = self.get_namespace()
-        infos = self.get_publishers_info_by_topic(topic)
-        ours = [i for i in infos if i.node_name == "allocator" and i.node_namespace == ns]
-        others = [i for i in infos if i not in ours] + ours[1:]
-        found = [
-            f"{i.node_namespace.rstrip('/')}/{i.node_name} (GID {bytes(i.endpoint_gid[:16]).hex()})"
-            for i in others
-        ]
-        if found and found != self._strangers:
-            self._stranger_events += 1
-            action = "commands ignored" if self.settings.stranger_action == "safe" else "reported"
-            self.log.error(f"stranger on {THRUST_COMMAND}: {', '.join(found)}; {action}")
-        elif self._strangers and not found:
-            self.log.info(f"{THRUST_COMMAND}: the stranger is gone; commands accepted again")
-        self._strangers = found
-        return found
-
     def _on_command(self, msg: JointState) -> None:
         self.mark_input(THRUST_COMMAND)
         if not self._started or self._finished:
             return
-        if self.count_publishers(THRUST_COMMAND) != 1 or self._strangers:
-            if self._check_sources() and self.settings.stranger_action == "safe":
-                self._ignored_for_strangers += 1
-                return
         try:
             u = thrust_from_joint_state(msg, self._cfg.thruster_names)
         except ValueError as exc:
@@ -310,7 +282,7 @@ class PlantNode(DpNode[PlantSettings]):
                 taken = handle.take_message(JointState, False)
                 if taken is None:
                     return
-                self._on_command(taken[0])
+                self.deliver(THRUST_COMMAND, taken[0])
 
     def _safe_step(self) -> None:
         """The period in progress with zero thrust, then pause (deactivated)."""
@@ -345,10 +317,7 @@ class PlantNode(DpNode[PlantSettings]):
             self.log.info(f"finished: {self._k} steps, {self._summary()}")
 
     def _supervise(self) -> None:
-        """Deactivate once finished; report a lockstep command that does not come; notice a
-        stranger on the command topic coming and going."""
-        if self._started and (self._strangers or self.count_publishers(THRUST_COMMAND) != 1):
-            self._check_sources()
+        """Deactivate once finished; report a lockstep command that does not come."""
         if self._finished and self.active:
             self.trigger_deactivate()  # type: ignore[no-untyped-call]
             return
@@ -411,14 +380,10 @@ class PlantNode(DpNode[PlantSettings]):
             "saturated_steps": self._saturated_steps,
             "safe_state_steps": self._safe_steps,
             "watchdog_events": self._watchdog_events,
-            "stranger_events": self._stranger_events,
-            "commands_ignored_for_strangers": self._ignored_for_strangers,
             "watchdog_steps": self._watchdog_steps,
             "samples": self._latency_count,
         }
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
-        if self._strangers:
-            return ERROR, f"stranger on {THRUST_COMMAND}: {', '.join(self._strangers)}", values
         if self._timeouts and self._timeout_reported_k == self._k:
             return ERROR, f"lockstep: waiting for command k={self._k}", values
         if self.active and self._missing >= self.settings.command_timeout_periods:

@@ -96,10 +96,13 @@ def test_installed_executable_starts_and_answers(
     try:
         with private_context(domain_id) as ctx:
             node = Node("probe", namespace="/installed", context=ctx)
+            # the allocator takes control/wrench only from this namespace's controller node
+            controller = Node("controller", namespace="/installed", context=ctx)
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)
+            executor.add_node(controller)
             got: list[JointState] = []
-            pub = node.create_publisher(WrenchStamped, "control/wrench", CHAIN_QOS)
+            pub = controller.create_publisher(WrenchStamped, "control/wrench", CHAIN_QOS)
             node.create_subscription(JointState, "thrust/command", got.append, CHAIN_QOS)
             # a managed node: configure and activate it as `ros2 lifecycle set` would
             graph = ManagedGraph(node, ["allocator"], lambda: executor.spin_once(timeout_sec=0.02))
@@ -112,6 +115,7 @@ def test_installed_executable_starts_and_answers(
             assert spin_until(executor, lambda: len(got) > 0, 10.0), proc.tail()
             assert stamp_ns(got[0]) == stamp and list(got[0].name)[-1] == "bow"
             executor.shutdown()
+            controller.destroy_node()
             node.destroy_node()
         imported = subprocess.run(
             [

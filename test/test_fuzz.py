@@ -70,7 +70,8 @@ def controller(domain_id: int) -> Iterator[tuple[Any, ...]]:
                 Parameter("fuzzy.enabled", value=True),
             ],
         )
-        probe = Node("probe", namespace="/t_fuzz", context=ctx)
+        # named as the topic table's source of the three inputs (the one-source rule)
+        probe = Node("observer", namespace="/t_fuzz", context=ctx)
         for n in (node, probe):
             executor.add_node(n)
         pubs = (

@@ -94,7 +94,7 @@ def _params(**values: Any) -> list[Parameter]:
 def _overrides(**values: Any) -> list[Parameter]:
     """A node's start parameters; the stamp window off unless given: these tests stamp from 0
     on a wall clock."""
-    return _params(**{"input_stamp_window_s": 0.0, **values})
+    return _params(**{"input_stamp_window_s": 0.0, "stranger_action": "report", **values})
 
 
 def _bring_up(executor: SingleThreadedExecutor, node: Any) -> None:
@@ -568,7 +568,7 @@ def test_a_strangers_commands_are_never_applied_and_the_plant_resumes_when_it_is
     node = PlantNode(
         context=ctx,
         namespace="/t_stranger",
-        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
+        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0, stranger_action="safe"),
     )
     executor.add_node(node)
     probe = Probe(ctx, executor, "/t_stranger")
@@ -598,7 +598,7 @@ def test_a_strangers_commands_are_never_applied_and_the_plant_resumes_when_it_is
     errors: list[str] = []
 
     def watch() -> bool:
-        level, message, _ = node.health()
+        level, message, _ = node.status()
         if level == DiagnosticStatus.ERROR:
             errors.append(message)
         return len(applied) >= 45
@@ -609,7 +609,71 @@ def test_a_strangers_commands_are_never_applied_and_the_plant_resumes_when_it_is
     assert not any(np.allclose(t, bad) for t in taus)  # never a stranger's command
     assert any(np.allclose(t, 0.0) for t in taus[12:30])  # the safe state meanwhile
     np.testing.assert_allclose(taus[-1], full)  # resumed once it was gone
-    assert any("stranger on thrust/command: /elsewhere/intruder (GID" in e for e in errors)
-    _, _, values = node.health()
-    assert values["stranger_events"] >= 1 and values["commands_ignored_for_strangers"] > 0
+    assert any(
+        "stranger on /t_stranger/thrust/command: /elsewhere/intruder (GID" in e for e in errors
+    )
+    _, _, values = node.status()
+    assert values["stranger_events"] >= 1 and values["ignored_for_strangers[thrust/command]"] > 0
+    node.destroy_node()
+
+
+def test_every_chain_input_has_one_source_a_stranger_stops_it_until_gone(ros) -> None:
+    """The controller takes state/pose, state/twist and disturbance/estimate only from this
+    namespace's observer: it is not activated while a stranger publishes one of them, and while
+    one appears during the run (here a second endpoint named `observer` in another namespace)
+    it computes nothing (ERROR naming the endpoint), and resumes once the stranger is gone."""
+    ctx, executor = ros
+    node = ControllerNode(
+        context=ctx,
+        namespace="/t_src",
+        parameter_overrides=_overrides(initial_setpoint=[1.0, 1.0, 0.0], stranger_action="safe"),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_src")
+    out = probe.listen(WrenchStamped, "control/wrench")
+    source = Node("observer", namespace="/t_src", context=ctx)
+    executor.add_node(source)
+    pose, twist, dhat = (
+        source.create_publisher(PoseStamped, "state/pose", CHAIN_QOS),
+        source.create_publisher(TwistStamped, "state/twist", CHAIN_QOS),
+        source.create_publisher(WrenchStamped, "disturbance/estimate", CHAIN_QOS),
+    )
+    early = probe.pub(TwistStamped, "state/twist")  # a stranger before activation
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    spin_until(executor, lambda: early.get_subscription_count() > 0)
+    for _ in range(10):
+        assert node.trigger_activate() == TransitionCallbackReturn.FAILURE
+        executor.spin_once(timeout_sec=0.05)
+    assert any("/t_src/probe (GID" in m for m in node.unmatched())
+    probe.node.destroy_publisher(early)
+    assert spin_until(executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
+
+    def sample(k: int) -> None:
+        pose.publish(pose_msg([0.5, 0.5, 0.0], k))
+        twist.publish(twist_msg([0.0, 0.0, 0.0], k))
+        dhat.publish(wrench_msg([0.0, 0.0, 0.0], k))
+
+    sample(1)
+    assert spin_until(executor, lambda: len(out) == 1)
+    other = Node("observer", namespace="/elsewhere", context=ctx)
+    executor.add_node(other)
+    intruder = other.create_publisher(PoseStamped, "/t_src/state/pose", CHAIN_QOS)
+    assert spin_until(executor, lambda: intruder.get_subscription_count() > 0)
+    errors: list[str] = []
+    for k in range(2, 12):
+        intruder.publish(pose_msg([50.0, 50.0, 0.0], k))
+        sample(k)
+        spin_until(executor, lambda: False, timeout_s=0.05)
+        level, message, values = node.status()
+        if level == DiagnosticStatus.ERROR:
+            errors.append(message)
+    assert len(out) == 1  # nothing computed while the stranger was there
+    assert any("stranger on /t_src/state/pose: /elsewhere/observer (GID" in e for e in errors)
+    assert values["ignored_for_strangers[state/pose]"] >= 10
+    other.destroy_node()
+    assert spin_until(executor, lambda: node.status()[0] != DiagnosticStatus.ERROR)
+    sample(20)
+    assert spin_until(executor, lambda: len(out) == 2)  # resumed
+    assert stamp_ns(out[1]) == 20
+    source.destroy_node()
     node.destroy_node()

@@ -5,7 +5,12 @@
   first 0.5 s by default, then every 3 s; a node process that starts later than that (five
   processes starting on two cores) is often discovered only at the next 3 s announcement.
   Announcing every 0.1 s for the first 3 s brought the graph's discovery from 3.6-3.9 s to
-  0.6-0.8 s on the 2-core test machine. Nothing else is changed.
+  0.6-0.8 s on the 2-core test machine.
+  A participant that dies without saying goodbye (kill -9) stays in everyone's discovery for its
+  lease: 20 s by default, measured 19.9 s here; with a 4 s lease and an announcement every
+  0.5 s it is gone in about 4 s. That matters for the one-source rule (dp_hil.ros.node): a
+  respawned node's inputs are ignored (safe state) while its dead predecessor is still there.
+  A process stalled longer than the lease (SIGSTOP) is dropped and rediscovered when it goes on.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -17,6 +22,8 @@
               <count>30</count>
               <period><nanosec>100000000</nanosec></period>
             </initialAnnouncements>
+            <leaseDuration><sec>4</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
       </rtps>

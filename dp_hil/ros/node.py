@@ -11,6 +11,16 @@ The control plane is ROS's own lifecycle (`ros2 lifecycle get/set`, or the launc
 - deactivate: the node's safe state (the plant applies zero thrust); inputs are ignored;
 - cleanup: endpoints destroyed. Diagnostics report; they never command.
 
+One source per chain input: a chain topic has one publisher, the node the topic table names, in
+this namespace. Before a message reaches the callback the node checks the subscription's
+matched publishers; when their number changes it looks them up in the ROS graph (node name,
+namespace, endpoint GID). Anything but exactly that one endpoint (a stranger on the domain, a
+second graph in the namespace, a dead predecessor still in discovery) is an ERROR naming each
+endpoint; with stranger_action safe the input is ignored while it lasts (downstream the plant's
+watchdog applies its safe action). This rclpy's message info has no publisher GID, so the rule
+is per topic, not per message: while a stranger is there, nothing on that topic is trusted.
+Activation waits until every source is identified.
+
 Shutdown: rclpy's own signal handlers end busy nodes with tracebacks, so nodes install their
 own SIGINT/SIGTERM handlers that set a flag, and spin a SingleThreadedExecutor with spin_once
 (the multi-threaded one lost messages on this 2-core machine).
@@ -42,7 +52,7 @@ from dp_common.params import NodeContract
 from dp_hil.ros.checks import problem
 from dp_hil.ros.param_bridge import ParameterBridge
 from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES
-from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, message_class, publications
+from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, NODES, message_class, publications
 
 T = TypeVar("T")
 
@@ -52,6 +62,19 @@ SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FA
 STALE_AFTER_S = 1.0
 EXIT_BAD_PARAMETER = 2
 RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"
+
+
+class _Source:
+    """The one publisher a chain input may have (`node` in this namespace) and what the graph
+    showed at the last look."""
+
+    def __init__(self, node: str, sub: Subscription) -> None:
+        self.node = node
+        self.sub = sub
+        self.matched = -1  # matched publishers at the last look (-1: not looked yet)
+        self.sole = False  # exactly the expected endpoint
+        self.others: list[str] = []  # "ns/node (GID ...)" of every other endpoint
+        self.ignored = 0  # messages ignored because of them
 
 
 class DpNode(LifecycleNode, Generic[T]):
@@ -83,9 +106,13 @@ class DpNode(LifecycleNode, Generic[T]):
         self._reported_unmatched: list[str] | None = None
         self._rejected: dict[str, int] = {}  # topic -> input messages rejected by the checks
         self._last_rejection = ""
+        self._sources: dict[str, _Source] = {}  # chain input -> its expected publisher
+        self._checked: dict[str, Callable[[Any], None]] = {}  # topic -> callback behind checks
+        self._stranger_events = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
+        self.create_timer(0.25, self._look_at_sources, clock=self.steady)
 
     @property
     def log(self) -> RcutilsLogger:
@@ -118,6 +145,8 @@ class DpNode(LifecycleNode, Generic[T]):
         row = BY_NAME[topic]
 
         def checked(msg: Any) -> None:
+            if source is not None and not self._trusted(source):
+                return
             window = float(getattr(self.settings, "input_stamp_window_s", 0.0))
             window = window if stamp_window else 0.0
             now = self.get_clock().now().nanoseconds if window > 0.0 else 0
@@ -129,9 +158,67 @@ class DpNode(LifecycleNode, Generic[T]):
 
         sub = self.create_subscription(message_class(row.type), topic, checked, PROFILES[row.qos])
         self._endpoints.append(sub)
+        source = _Source(row.publisher, sub) if row.publisher in NODES else None
+        if source is not None:
+            self._sources[topic] = source
+        self._checked[topic] = checked
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
         return sub
+
+    def deliver(self, topic: str, msg: Any) -> None:
+        """Hand a message taken from the subscription by hand through the same checks."""
+        self._checked[topic](msg)
+
+    # --- one source per chain input ----------------------------------------------------
+    def _trusted(self, source: _Source) -> bool:
+        """May a message on this input be used? Looks at the graph when the number of matched
+        publishers changed (cheap otherwise)."""
+        if source.sub.get_publisher_count() != source.matched:
+            self._identify(source)
+        if source.sole:
+            return True
+        source.ignored += 1
+        return getattr(self.settings, "stranger_action", "safe") != "safe"
+
+    def _identify(self, source: _Source) -> None:
+        topic = source.sub.topic_name
+        source.matched = source.sub.get_publisher_count()
+        ns = self.get_namespace()
+        infos = self.get_publishers_info_by_topic(topic)
+        ours = [i for i in infos if i.node_name == source.node and i.node_namespace == ns]
+        others = [i for i in infos if i not in ours[:1]]
+        found = [
+            f"{i.node_namespace.rstrip('/')}/{i.node_name} (GID {bytes(i.endpoint_gid[:16]).hex()})"
+            for i in others
+        ]
+        # the graph must name the one endpoint DDS matched (a lagging graph is not trusted)
+        source.sole = len(ours) == 1 and not others and source.matched == 1
+        if found and found != source.others:
+            self._stranger_events += 1
+            action = (
+                "its input ignored"
+                if getattr(self.settings, "stranger_action", "safe") == "safe"
+                else "reported only"
+            )
+            self.log.error(
+                f"stranger on {topic}: {', '.join(found)}; only {ns.rstrip('/')}/{source.node} "
+                f"may publish it; {action}"
+            )
+        elif source.others and not found:
+            self.log.info(f"{topic}: the stranger is gone; input accepted again")
+        source.others = found
+
+    def _look_at_sources(self) -> None:
+        """Notice strangers that come and go even when no message arrives."""
+        for source in self._sources.values():
+            if not source.sole or source.sub.get_publisher_count() != source.matched:
+                self._identify(source)
+
+    def strangers(self) -> list[str]:
+        return [
+            f"{s.sub.topic_name}: {', '.join(s.others)}" for s in self._sources.values() if s.others
+        ]
 
     def _reject(self, topic: str, reason: str) -> None:
         count = self._rejected.get(topic, 0) + 1
@@ -144,7 +231,18 @@ class DpNode(LifecycleNode, Generic[T]):
         return publications(self.get_name(), self.params.values)
 
     def unmatched(self) -> list[str]:
-        return [f"{name} {count()}/{need}" for name, count, need in self._links if count() < need]
+        """What keeps the node from activation: a link short of peers, or a chain input whose
+        one publisher is not identified yet (or not alone)."""
+        short = [f"{name} {count()}/{need}" for name, count, need in self._links if count() < need]
+        if getattr(self.settings, "stranger_action", "safe") != "safe":
+            return short
+        for topic, source in self._sources.items():
+            if source.sub.get_publisher_count() > 0 and not source.sole:
+                self._identify(source)
+                if not source.sole:
+                    seen = ", ".join(source.others) or "not identified yet"
+                    short.append(f"{topic} (source {source.node}; also: {seen})")
+        return short
 
     # --- lifecycle ----------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -193,6 +291,8 @@ class DpNode(LifecycleNode, Generic[T]):
                 self.destroy_subscription(endpoint)
         self._endpoints.clear()
         self._links.clear()
+        self._sources.clear()
+        self._checked.clear()
         self._inputs.clear()
 
     def lifecycle_state(self) -> str:
@@ -229,7 +329,9 @@ class DpNode(LifecycleNode, Generic[T]):
         """(level, message, key values) of the node's own function; staleness is added."""
         return OK, "ok", {}
 
-    def publish_diagnostics(self) -> None:
+    def status(self) -> tuple[int, str, dict[str, Any]]:
+        """health() with what every node adds: lifecycle, links, input ages, rejected inputs,
+        strangers (ERROR)."""
         level, message, values = self.health()
         values["lifecycle"] = self.lifecycle_state()
         unmatched = self.unmatched()
@@ -247,10 +349,22 @@ class DpNode(LifecycleNode, Generic[T]):
         if self._rejected:
             total = sum(self._rejected.values())
             problems.append(f"{total} inputs rejected (last: {self._last_rejection})")
+        for topic, source in self._sources.items():
+            if source.ignored:
+                values[f"ignored_for_strangers[{topic}]"] = source.ignored
+        values["stranger_events"] = self._stranger_events
+        strangers = self.strangers()
         if problems and level == OK:
             level = WARN
+        if strangers:
+            level = ERROR
+            problems.insert(0, "stranger on " + "; ".join(strangers))
         if problems:
             message = "; ".join([*problems, message])
+        return level, message, values
+
+    def publish_diagnostics(self) -> None:
+        level, message, values = self.status()
         self._diag_pub.publish(
             diagnostics_msg(self, level, f"dp_hil/{self.get_name()}", message, values)
         )

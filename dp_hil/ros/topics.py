@@ -180,6 +180,7 @@ TOPICS: tuple[Topic, ...] = (
 )
 BY_NAME = {t.name: t for t in TOPICS}
 CONTROL_SIDE = ("observer", "controller", "allocator")
+NODES = ("plant", *CONTROL_SIDE)  # the nodes that publish chain topics
 TRUTH_TOPICS = tuple(t.name for t in TOPICS if not t.control_side_may_read)
 
 
