@@ -8,6 +8,13 @@ activation waits until the node's endpoints are matched). `ros2 lifecycle get/se
 every node. For another scenario: `dp-hil params SCENARIO --out my.yaml` and pass
 `params_file:=my.yaml`. `record:=true bag:=DIR` also starts the recorder (rosbag2 MCAP bag),
 activated before the plant. (pip/venv users: `dp-hil run` does the same without `launch`.)
+
+Faults: the control-side nodes (observer, controller, allocator) have `respawn` (after
+RESPAWN_DELAY_S, 1 s); lifecycle_manager notices a restarted node
+(unconfigured) and configures and activates it again, the rest untouched; meanwhile the
+plant's watchdog holds the thrusters at zero. The plant is not respawned (the vessel's state
+would start over): when it dies the run is over. Every process gets dp_hil's Fast DDS profile
+(quick discovery, a 4 s lease) unless FASTRTPS_DEFAULT_PROFILES_FILE is set.
 """
 
 import os
@@ -19,11 +26,16 @@ from launch.launch_description import LaunchDescription
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+import dp_hil.graph
+
 PACKAGE = "dp_hil"
 EXECUTABLES = ("plant", "observer", "controller", "allocator")
 RECORDER = "recorder"
 MANAGER = "lifecycle_manager"
 PARAMS_FILE = "dp_hil.params.yaml"
+RESPAWNED = ("observer", "controller", "allocator")  # the plant is never respawned
+RESPAWN_DELAY_S = 1.0
+PROFILE = "fastdds_discovery.xml"  # next to dp_hil/graph/launcher.py
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -33,8 +45,13 @@ def generate_launch_description() -> LaunchDescription:
     local_dds = {
         "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get(
             "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
-        )
+        ),
+        "FASTRTPS_DEFAULT_PROFILES_FILE": os.environ.get(
+            "FASTRTPS_DEFAULT_PROFILES_FILE",
+            os.path.join(os.path.dirname(dp_hil.graph.__file__), PROFILE),
+        ),
     }
+
     nodes = [
         Node(
             package=PACKAGE,
@@ -45,6 +62,8 @@ def generate_launch_description() -> LaunchDescription:
             output="screen",
             # every dp_hil process keeps DDS on this machine unless the user says otherwise
             additional_env=local_dds,
+            respawn=exe in RESPAWNED,
+            respawn_delay=RESPAWN_DELAY_S if exe in RESPAWNED else None,
         )
         for exe in EXECUTABLES
     ]

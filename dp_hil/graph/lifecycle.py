@@ -17,12 +17,15 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from dp_hil.ros.node import init_process
+from dp_hil.ros.node import diagnostics_msg, init_process
+from dp_hil.ros.qos import DIAGNOSTICS_QOS
+from dp_hil.ros.topics import DIAGNOSTICS
 
 TRANSITIONS = {
     "configure": Transition.TRANSITION_CONFIGURE,
@@ -34,6 +37,7 @@ TRANSITIONS = {
 INACTIVE = State.PRIMARY_STATE_INACTIVE
 UNCONFIGURED = State.PRIMARY_STATE_UNCONFIGURED
 RETRY_S = 0.1
+WATCH_PERIOD_S = 1.0  # lifecycle_manager: how often it looks for restarted nodes
 # the order of activation: the control side first, the recorder, the plant (the clock) last
 ACTIVATION_ORDER = ("observer", "controller", "allocator", "recorder", "plant")
 
@@ -150,11 +154,22 @@ class ManagedGraph:
             self.transition_until(name, "activate", deadline)
 
 
+def bring_back(graph: ManagedGraph, name: str, deadline: float) -> None:
+    """A restarted node (unconfigured) configured and activated again; the rest untouched."""
+    if not graph.transition(name, "configure", deadline):
+        raise LifecycleError(f"{name} refused to configure after its restart (its log says why)")
+    graph.transition_until(name, "activate", deadline)
+
+
 def manager_main(args: Sequence[str] | None = None) -> int:
     """`lifecycle_manager`: configure and activate the graph of its namespace, then stay.
 
     Parameters: node_names (default observer, controller, allocator, plant; add recorder to
-    record), timeout_s. On SIGINT/SIGTERM it deactivates the plant (thrusters to zero) first.
+    record), timeout_s. While it stays it asks every node's state each WATCH_PERIOD_S: a node
+    found unconfigured was restarted (`respawn` in the launch file) and is configured and
+    activated again, without touching the rest; each restart and recovery is an ERROR/OK status
+    on /diagnostics (dp_hil/lifecycle_manager) and a log line (/rosout). On SIGINT/SIGTERM it
+    deactivates the plant (thrusters to zero) first.
     """
     stop = init_process(args)
     node = Node("lifecycle_manager")
@@ -180,8 +195,28 @@ def manager_main(args: Sequence[str] | None = None) -> int:
         graph.configure_all(deadline)
         graph.activate_all(deadline)
         log.info(f"graph active: {', '.join(graph.names)}")
+        events = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+
+        def event(level: Any, message: str, **values: Any) -> None:
+            events.publish(
+                diagnostics_msg(node, level, "dp_hil/lifecycle_manager", message, values)
+            )
+
         while not stop.requested:
-            executor.spin_once(timeout_sec=0.1)
+            until = time.monotonic() + WATCH_PERIOD_S
+            while time.monotonic() < until and not stop.requested:
+                executor.spin_once(timeout_sec=0.1)
+            for name in graph.names:
+                try:
+                    fresh = graph.state(name, time.monotonic() + 0.5) == UNCONFIGURED
+                except LifecycleError:
+                    continue  # dead or busy: its services may still be in discovery
+                if fresh:
+                    log.error(f"{name} restarted (unconfigured); bringing it up again")
+                    event(DiagnosticStatus.ERROR, f"{name} restarted", node=name)
+                    bring_back(graph, name, time.monotonic() + timeout_s)
+                    log.info(f"{name} active again")
+                    event(DiagnosticStatus.OK, f"{name} active again", node=name)
     except LifecycleError as exc:
         if str(exc) != "interrupted":
             log.error(str(exc))

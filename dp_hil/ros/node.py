@@ -189,7 +189,13 @@ class DpNode(LifecycleNode, Generic[T]):
         ours = [i for i in infos if i.node_name == source.node and i.node_namespace == ns]
         others = [i for i in infos if i not in ours[:1]]
         found = [
-            f"{i.node_namespace.rstrip('/')}/{i.node_name} (GID {bytes(i.endpoint_gid[:16]).hex()})"
+            f"{i.node_namespace.rstrip('/')}/{i.node_name} (GID {bytes(i.endpoint_gid[:16]).hex()}"
+            + (
+                ", a second endpoint of that name: a dead predecessor still in discovery, or "
+                "a second graph)"
+                if i.node_name == source.node and i.node_namespace == ns
+                else ")"
+            )
             for i in others
         ]
         # the graph must name the one endpoint DDS matched (a lagging graph is not trusted)
