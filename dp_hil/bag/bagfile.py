@@ -8,17 +8,27 @@ Crash safety: the mcap writer holds the current chunk in memory; BagWriter close
 flushes the file at least every `flush_period_s`, so a SIGKILL loses at most that much. The
 truncation-tolerant reader returns every message of the complete chunks; `repair` rewrites such
 a file as a complete, indexed MCAP (the original kept beside it) and writes metadata.yaml.
+
+Full disk: the writer's bytes go to the file only at a flush, through DurableFile, which keeps
+what the disk did not take (the mcap writer never sees a failed write, so no record is cut).
+A reserve file (reserve_bytes, made when the bag is opened) guarantees the room to close: when
+a flush fails (ENOSPC, EDQUOT, EFBIG, EIO) or the free space falls below min_free_bytes, the
+reserve is deleted, the pending bytes written, the summary and metadata.yaml too: the bag is
+closed early, valid and indexed, and `closed_early` says why; later messages are counted as
+not recorded. If even that fails the file is a valid prefix and `repair` completes it.
 No rclpy here: bags are read and repaired on machines without ROS.
 """
 
 from __future__ import annotations
 
+import errno
 import os
+import shutil
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import IO, Any, cast
 
 import yaml
 from mcap.records import Channel, Footer, Message, Metadata, Schema
@@ -30,6 +40,11 @@ METADATA_FILE = "metadata.yaml"
 ROSBAG2_VERSION = 9
 FLUSH_PERIOD_S = 0.5
 CHUNK_SIZE = 256 * 1024
+RESERVE_FILE = ".dp_hil_reserve"  # room kept for closing the bag on a full disk
+RESERVE_BYTES = 4 * 1024 * 1024
+MIN_FREE_BYTES = 16 * 1024 * 1024
+# an OSError of these on writing the bag: the disk (or quota, or file size limit) is exhausted
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO)
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 # QoS dictionary as rosbag2 (metadata version 9) writes offered_qos_profiles.
@@ -86,6 +101,54 @@ def mcap_path(bag_dir: Path) -> Path:
     return files[0]
 
 
+class DurableFile:
+    """A write-only file for the mcap writer: write() only appends to memory, flush() writes to
+    the file and keeps whatever the disk refused (a retry goes on where it stopped)."""
+
+    def __init__(self, path: Path) -> None:
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._pending = bytearray()
+        self._position = 0
+
+    def write(self, data: bytes) -> int:
+        self._pending += data
+        self._position += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self._position
+
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def flush(self) -> None:
+        written = 0
+        try:
+            with memoryview(self._pending) as view:
+                while written < len(view):
+                    written += os.write(self._fd, view[written:])
+        finally:
+            del self._pending[:written]
+
+    def close(self) -> None:
+        try:
+            self.flush()
+        finally:
+            os.close(self._fd)
+
+
+def _reserve(path: Path, size: int) -> None:
+    """A file of `size` bytes that really takes room on the disk (zeros written, not sparse)."""
+    block = bytes(min(size, 1 << 20))
+    with path.open("wb") as f:
+        left = size
+        while left > 0:
+            left -= f.write(block[:left])
+        f.flush()
+        os.fsync(f.fileno())
+
+
 class BagWriter:
     """Append raw CDR messages to a new rosbag2 directory; close() writes the summary."""
 
@@ -94,14 +157,31 @@ class BagWriter:
         bag_dir: Path,
         flush_period_s: float = FLUSH_PERIOD_S,
         metadata: Mapping[str, Mapping[str, str]] | None = None,
+        reserve_bytes: int = RESERVE_BYTES,
+        min_free_bytes: int = MIN_FREE_BYTES,
     ) -> None:
         if bag_dir.exists() and any(bag_dir.iterdir()):
             raise ValueError(f"{bag_dir}: bag directory exists and is not empty; not overwriting")
         bag_dir.mkdir(parents=True, exist_ok=True)
         self.bag_dir = bag_dir
         self.path = bag_dir / f"{bag_dir.name}_0.mcap"
-        self._file: BinaryIO = self.path.open("wb")
-        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self._reserve = bag_dir / RESERVE_FILE
+        self._min_free = min_free_bytes
+        if reserve_bytes > 0:
+            try:
+                _reserve(self._reserve, reserve_bytes)
+            except OSError as exc:
+                self._reserve.unlink(missing_ok=True)
+                raise ValueError(
+                    f"{bag_dir}: no room for the bag's {reserve_bytes / 2**20:g} MiB reserve "
+                    f"({exc.strerror})"
+                ) from exc
+        self.closed_early: str | None = None  # why the bag was closed before close()
+        self.not_recorded = 0  # messages after an early close
+        self._file = DurableFile(self.path)
+        self._writer = Writer(
+            cast(IO[bytes], self._file), chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD
+        )
         self._writer.start(profile="ros2", library="dp_hil")
         for name, data in (metadata or {}).items():
             self._writer.add_metadata(name, dict(data))
@@ -137,6 +217,9 @@ class BagWriter:
     def write(
         self, topic: str, data: bytes, log_time: int, publish_time: int | None = None
     ) -> None:
+        if self._closed:
+            self.not_recorded += 1
+            return
         self._writer.add_message(
             self._channels[topic],
             log_time,
@@ -155,19 +238,52 @@ class BagWriter:
             self.flush(now)
 
     def flush(self, now: float | None = None) -> None:
-        """Close the open chunk and flush the file now."""
-        self._writer.flush()
+        """Close the open chunk and flush the file now; on a full disk, close the bag."""
+        if self._closed:
+            return
         self._last_flush = time.monotonic() if now is None else now
+        free = self._free_bytes()
+        if free is not None and free < self._min_free:
+            self._close_early(
+                f"disk nearly full: {free / 2**20:.1f} MiB free under {self.bag_dir}, less than "
+                f"the {self._min_free / 2**20:g} MiB kept free"
+            )
+            return
+        try:
+            self._writer.flush()  # the chunk into DurableFile's memory, then to the file
+        except OSError as exc:
+            if exc.errno not in DISK_FULL:
+                raise
+            self._close_early(f"writing the bag failed: {exc.strerror} (errno {exc.errno})")
+            return
         self.flushes += 1
+
+    def _free_bytes(self) -> int | None:
+        try:
+            return shutil.disk_usage(self.bag_dir).free
+        except OSError:
+            return None
+
+    def _close_early(self, reason: str) -> None:
+        """Free the reserve and close the bag (summary, metadata) with what it holds."""
+        self._reserve.unlink(missing_ok=True)
+        try:
+            self.close()
+        except OSError as exc:
+            reason += (
+                f"; closing it failed too ({exc.strerror}): the file holds a valid prefix, "
+                "`dp-hil bag repair` completes it"
+            )
+        self.closed_early = reason
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
+        self._reserve.unlink(missing_ok=True)  # its room is for this summary and metadata
         self._writer.finish()
         # flush, not fsync: the threat is a dying process (the page cache survives it); an
         # fsync of a large bag can take seconds on a busy disk and hold up the run's stop
-        self._file.flush()
         self._file.close()
         write_metadata(
             self.bag_dir,

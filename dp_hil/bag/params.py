@@ -16,6 +16,8 @@ class RecorderSettings:
     topics: tuple[str, ...]  # empty: every topic of the namespace, plus /clock, /diagnostics
     flush_period_s: float
     run_info: str  # YAML describing the run, stored in the bag (MCAP metadata "dp_hil")
+    reserve_mb: float = 4.0  # room kept to close the bag on a full disk
+    min_free_mb: float = 16.0  # the bag is closed when the disk has less free
 
 
 def build(v: Mapping[str, Any]) -> RecorderSettings:
@@ -26,6 +28,8 @@ def build(v: Mapping[str, Any]) -> RecorderSettings:
         topics=tuple(str(t) for t in v["topics"] if str(t)),
         flush_period_s=positive("flush_period_s", v["flush_period_s"]),
         run_info=str(v["run_info"]),
+        reserve_mb=float(v["reserve_mb"]),
+        min_free_mb=float(v["min_free_mb"]),
     )
 
 
@@ -48,6 +52,24 @@ RECORDER = NodeContract(
             60.0,
         ),
         ParamSpec("run_info", "", "YAML description of the run, stored in the bag"),
+        ParamSpec(
+            "reserve_mb",
+            4.0,
+            "room [MiB] taken when the bag is opened and given back to close it (summary, "
+            "metadata) when the disk is full",
+            True,
+            0.0,
+            1024.0,
+        ),
+        ParamSpec(
+            "min_free_mb",
+            16.0,
+            "the bag is closed (valid, indexed) when the disk has less free than this [MiB]; "
+            "the recorder then reports ERROR and records nothing more; 0: only a failed write",
+            True,
+            0.0,
+            1e6,
+        ),
     ),
     build,
 )

@@ -9,6 +9,10 @@ QoS is adapted to the publishers found on each topic (a reliable subscription ge
 a best-effort publisher; a transient-local one would not match a volatile publisher): reliable
 only if every publisher is, transient-local only if every publisher is. Log time is the DDS
 receive time, publish time the source time. New topics are picked up while recording.
+
+Full disk (dp_hil.bag.bagfile): the bag is closed early, valid and indexed, with everything up to
+then; the recorder stays up, reports ERROR on /diagnostics (bag_closed_early: the cause) and
+counts what it no longer records; the launcher stops or continues the run by its policy.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from dp_hil.bag.bagfile import BagWriter, QosDict, qos_dict
 from dp_hil.bag.params import RECORDER, RecorderSettings
-from dp_hil.ros.node import OK, DpNode, run_node
+from dp_hil.ros.node import ERROR, OK, DpNode, run_node
 from dp_hil.ros.qos import LOSSLESS_READER_DEPTH
 from dp_hil.ros.topics import CLOCK, DIAGNOSTICS, message_class
 
@@ -68,14 +72,35 @@ class RecorderNode(DpNode[RecorderSettings]):
     def configure(self) -> None:
         s = self.settings
         self._bag = BagWriter(
-            Path(s.output), s.flush_period_s, {"dp_hil": {"run_info": s.run_info}}
+            Path(s.output),
+            s.flush_period_s,
+            {"dp_hil": {"run_info": s.run_info}},
+            reserve_bytes=round(s.reserve_mb * 2**20),
+            min_free_bytes=round(s.min_free_mb * 2**20),
         )
+        self._early: str | None = None
         self._timers = [
             self.create_timer(0.25, self._discover, clock=self.steady),
-            self.create_timer(min(0.1, s.flush_period_s), self._bag.maybe_flush, clock=self.steady),
+            self.create_timer(min(0.1, s.flush_period_s), self._maybe_flush, clock=self.steady),
         ]
         self._discover()
         self.log.info(f"recording to {self._bag.path}")
+
+    def _maybe_flush(self) -> None:
+        if self._bag is not None:
+            self._bag.maybe_flush()
+            self._notice_early_close()
+
+    def _notice_early_close(self) -> None:
+        bag = self._bag
+        if bag is not None and bag.closed_early is not None and self._early is None:
+            self._early = bag.closed_early
+            total = sum(t.count for t in bag.topics.values())
+            self.log.error(
+                f"bag closed early: {bag.closed_early}; {bag.path} holds {total} messages, "
+                "nothing more is recorded"
+            )
+            self.publish_diagnostics()
 
     def unmatched(self) -> list[str]:
         """Listed topics not yet subscribed, or subscribed with no publisher matched."""
@@ -151,6 +176,8 @@ class RecorderNode(DpNode[RecorderSettings]):
                 info.get("received_timestamp") or time.time_ns(),
                 info.get("source_timestamp"),
             )
+            if self._early is None and self._bag is not None and self._bag.closed_early:
+                self._notice_early_close()
 
         return record
 
@@ -159,6 +186,10 @@ class RecorderNode(DpNode[RecorderSettings]):
             return OK, "no bag open", {}
         values: dict[str, Any] = {"bag": str(self._bag.path), "flushes": self._bag.flushes}
         values.update({f"count[{t}]": info.count for t, info in self._bag.topics.items()})
+        if self._bag.closed_early is not None:
+            values["bag_closed_early"] = self._bag.closed_early
+            values["not_recorded"] = self._bag.not_recorded
+            return ERROR, f"bag closed early: {self._bag.closed_early}", values
         return OK, f"{len(self._recorded)} topics", values
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
@@ -177,10 +208,20 @@ class RecorderNode(DpNode[RecorderSettings]):
     def _close(self) -> None:
         if self._bag is None:
             return
-        self._bag.close()
-        total = sum(t.count for t in self._bag.topics.values())
-        self.log.info(f"closed {self._bag.path}: {total} messages")
-        self._bag = None
+        bag, self._bag = self._bag, None
+        try:
+            bag.close()
+        except OSError as exc:
+            self.log.error(
+                f"closing {bag.path} failed ({exc.strerror}); the file holds a valid prefix: "
+                "`dp-hil bag repair` completes it"
+            )
+            return
+        total = sum(t.count for t in bag.topics.values())
+        lost = (
+            f"; {bag.not_recorded} not recorded after it closed early" if bag.closed_early else ""
+        )
+        self.log.info(f"closed {bag.path}: {total} messages{lost or ''}")
 
 
 def main(args: Sequence[str] | None = None) -> None:

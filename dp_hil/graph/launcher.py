@@ -75,6 +75,7 @@ PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 STOP_TIMEOUT_S = 10.0
 # what the launcher does when a node process exits during the run (after bring-up)
 ON_NODE_EXIT = ("abort", "continue", "respawn")
+ON_DISK_FULL = ("stop", "continue")
 RESPAWNABLE = ("observer", "controller", "allocator")  # the plant and the recorder: abort
 MAX_RESPAWNS = 3
 EXIT_BAD_PARAMETER = 2  # a node refused its parameters: a respawn would only refuse them again
@@ -232,6 +233,10 @@ class RunMonitor(Node):
         code = ERROR if level == "error" else OK
         self._events_pub.publish(diagnostics_msg(self, code, "dp_hil/launcher", message, values))
 
+    def sim_time(self, dt: float) -> float:
+        """The plant's time [s] as far as the launcher has seen it."""
+        return max(0, len(self.raw.get(TRUTH_POSE, [])) - 1) * dt
+
     def report(self, node: str) -> NodeReport:
         return self.reports.setdefault(node, NodeReport())
 
@@ -285,6 +290,7 @@ def run_graph(
     rt_priority: int = 0,
     record: bool = True,
     on_node_exit: str = "respawn",
+    on_disk_full: str = "stop",
 ) -> RunResult:
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
@@ -296,15 +302,22 @@ def run_graph(
     resumes). The plant or the recorder exiting, a node refusing its parameters, or any exit
     during bring-up always aborts. Each fault and recovery is an event on /diagnostics
     (dp_hil/launcher, so in the bag) and in metrics["graph"]["node_events"].
+    on_disk_full: when the recorder closes the bag early (the disk under it is full; the bag is
+    valid up to then): stop the run (RunError naming the bag) or continue it unrecorded (the
+    metrics from the live samples; metrics["graph"]["recording"] says what the bag lacks).
     """
     if on_node_exit not in ON_NODE_EXIT:
         raise ValueError(f"on_node_exit must be one of {list(ON_NODE_EXIT)}, got {on_node_exit!r}")
+    if on_disk_full not in ON_DISK_FULL:
+        raise ValueError(f"on_disk_full must be one of {list(ON_DISK_FULL)}, got {on_disk_full!r}")
     out = out_dir or default_out_dir(scn, mode)
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     lockstep = mode == "lockstep"
     ns = namespace if namespace.startswith("/") else "/" + namespace
-    params = scn.graph_parameters(mode, param_overrides)
+    overrides = dict(param_overrides or {})
+    recorder_overrides = overrides.pop("recorder", {})
+    params = scn.graph_parameters(mode, overrides)
     run_info = {"scenario": scn.name, "mode": mode, "namespace": ns, "parameters": params}
     need = expected_counts(scn.steps, params)
     names = list(NODE_MODULES)
@@ -316,6 +329,7 @@ def run_graph(
             "topics": recorded,
             "flush_period_s": 0.5,
             "run_info": params_yaml(run_info),
+            **recorder_overrides,
         }
         names.insert(0, "recorder")  # configured first, so nothing is published before it listens
     params_file = out / "params.yaml"
@@ -346,11 +360,34 @@ def run_graph(
             respawns: dict[str, int] = {}
             pending: list[str] = []  # exited, to respawn
             gone: set[str] = set()  # exited, the run continues without them
+            bag_closed: list[str] = []  # why the recorder closed the bag early
+
+            def watch_recorder() -> None:
+                assert monitor is not None
+                reason = monitor.report("recorder").values.get("bag_closed_early")
+                if reason is None or bag_closed:
+                    return
+                bag_closed.append(reason)
+                t = monitor.sim_time(scn.dt)
+                monitor.event("error", f"recorder: bag closed early at t = {t:.2f} s: {reason}")
+                if on_disk_full == "stop":
+                    raise RunError(
+                        f"the bag was closed early at t = {t:.2f} s: {reason}. The run is stopped "
+                        f"(--on-disk-full stop); the bag {out / 'bag'} is valid up to then "
+                        "(`dp-hil analyze` reads it)"
+                    )
+                print(
+                    f"[launcher] bag closed early at t = {t:.2f} s ({reason}); the run goes on "
+                    "unrecorded (--on-disk-full continue)",
+                    file=sys.stderr,
+                )
 
             def spin() -> None:
                 executor.spin_once(timeout_sec=0.02)
                 if stop.requested:
                     raise RunError("interrupted")
+                if record:
+                    watch_recorder()
                 for p in list(procs.values()):
                     code = p.popen.poll()
                     if code is None:
@@ -472,6 +509,7 @@ def run_graph(
     failed_codes = {name: code for name, code in codes.items() if code != 0}
     if failed_codes:
         raise RunError(f"nodes did not exit cleanly: {failed_codes} (logs in {log_dir})")
+    recording: dict[str, Any] = {"bag": str(out / "bag") if record else None}
     if record:  # the bag holds at least what the launcher saw (like with like)
         in_bag = metadata_counts(out / "bag")
         short = {
@@ -479,7 +517,9 @@ def run_graph(
             for t in need
             if in_bag.get(absolute(t, ns), 0) < len(monitor.raw[t])
         }
-        if short:
+        if bag_closed:  # on_disk_full continue: short by design, said so
+            recording.update(closed_early=bag_closed[0], short=short)
+        elif short:
             raise RunError(f"the bag {out / 'bag'} lacks messages: {short}")
     traj = trajectory_from_samples(monitor.raw, scn.plant.config.thruster_names, scn.plant.config.B)
     metrics = compute_metrics(traj, scn.eta_d)
@@ -500,6 +540,7 @@ def run_graph(
         "omega_hat_max_abs": monitor.report("controller").number("omega_hat_max_abs"),
         "watchdog_events": monitor.plant.integer("watchdog_events"),
         "node_events": monitor.events,
+        "recording": recording,
     }
     traj.save_npz(str(out / "trajectory.npz"))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

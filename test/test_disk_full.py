@@ -1,0 +1,184 @@
+"""A full disk under the bag: the bag is closed early, valid and indexed, and the run stops or
+goes on by policy. The disk is a real tmpfs of a few MiB (needs root, as CI runs; skipped with
+the reason otherwise), filled by the bag itself or by another writer."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+
+from dp_hil.bag.bagfile import RESERVE_FILE, BagWriter, metadata_counts, read_bag
+from dp_hil.graph.launcher import RunError, run_graph
+from dp_hil.scenario.scenario import load_scenario
+
+PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
+POSE_TYPE = "geometry_msgs/msg/PoseStamped"
+
+
+def _mount(where: Path, size_kib: int) -> None:
+    where.mkdir(parents=True, exist_ok=True)
+    out = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size_kib}k", "tmpfs", str(where)],
+        capture_output=True,
+        text=True,
+    )
+    if out.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here ({out.stderr.strip() or out.returncode})")
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    disk = tmp_path / "disk"
+    _mount(disk, 4096)
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)
+
+
+def fill(disk: Path) -> int:
+    """Write zeros into disk/filler until the disk refuses; returns the bytes written."""
+    written = 0
+    with (disk / "filler").open("wb", buffering=0) as f:
+        block = bytes(64 * 1024)
+        try:
+            while True:
+                written += f.write(block)
+        except OSError:
+            pass
+    return written
+
+
+def _pose_cdr(k: int) -> bytes:
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import serialize_message
+
+    msg = PoseStamped()
+    msg.header.stamp.sec = k
+    msg.pose.position.x = float(k)
+    msg.pose.orientation.w = 1.0
+    return bytes(serialize_message(msg))
+
+
+def _check_valid(bag_dir: Path, expected: int) -> None:
+    """Complete, indexed MCAP with `expected` messages, read by three independent readers."""
+    path = next(bag_dir.glob("*.mcap"))
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None  # indexed, closed
+        assert summary.statistics.message_count == expected
+        assert sum(1 for _ in reader.iter_messages()) == expected
+    with AnyReader([bag_dir]) as reader:
+        assert sum(1 for _ in reader.messages()) == expected
+    assert len(read_bag(path).messages) == expected
+    assert metadata_counts(bag_dir) == {"/pose": expected}
+    assert not (bag_dir / RESERVE_FILE).exists()
+
+
+def test_a_bag_that_fills_the_disk_is_closed_early_valid_with_everything_before(
+    small_disk: Path,
+) -> None:
+    bag = BagWriter(small_disk / "bag", 0.05, reserve_bytes=256 * 1024, min_free_bytes=0)
+    bag.add_topic("/pose", POSE_TYPE, [])
+    payload = _pose_cdr(1) + bytes(2000)  # random tail: incompressible, fills 4 MiB soon
+    k = 0
+    while bag.closed_early is None:
+        k += 1
+        bag.write("/pose", payload[:8] + os.urandom(len(payload) - 8), k * 1000, None)
+        bag.flush()
+        assert k < 100_000, "the disk never filled"
+    assert "No space left on device" in bag.closed_early
+    recorded = bag.topics["/pose"].count
+    for _ in range(10):  # after the early close: counted, not written, no exception
+        bag.write("/pose", payload, 0, None)
+    assert bag.not_recorded == 10
+    bag.close()  # idempotent
+    _check_valid(small_disk / "bag", recorded)
+    assert recorded > 1000  # most of the 4 MiB
+
+
+def test_free_space_below_the_floor_closes_the_bag_before_the_disk_is_full(
+    small_disk: Path,
+) -> None:
+    bag = BagWriter(small_disk / "bag", 0.05, reserve_bytes=64 * 1024, min_free_bytes=3 << 20)
+    bag.add_topic("/pose", POSE_TYPE, [])
+    filled = fill_to(small_disk, free_bytes=(3 << 20) + 200_000)
+    k = 0
+    while bag.closed_early is None:
+        k += 1
+        bag.write("/pose", _pose_cdr(k) + os.urandom(1000), k, None)
+        if k % 20 == 0:
+            bag.flush()
+        assert k < 100_000
+    assert filled > 0 and "disk nearly full" in bag.closed_early
+    _check_valid(small_disk / "bag", bag.topics["/pose"].count)
+
+
+def fill_to(disk: Path, free_bytes: int) -> int:
+    """Take room on disk until about free_bytes are left."""
+    size = shutil.disk_usage(disk).free - free_bytes
+    if size > 0:
+        (disk / "ballast").write_bytes(bytes(size))
+    return max(size, 0)
+
+
+def test_no_room_for_the_reserve_is_a_one_line_error(small_disk: Path) -> None:
+    with pytest.raises(ValueError, match=r"no room for the bag's 64 MiB reserve"):
+        BagWriter(small_disk / "bag", reserve_bytes=64 << 20)
+    assert not (small_disk / "bag" / RESERVE_FILE).exists()
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize("policy", ["stop", "continue"])
+def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
+    small_disk: Path, domain_id: int, policy: str
+) -> None:
+    """Realtime paper run with its artefacts on a 4 MiB disk that another writer fills 2 s
+    in: the recorder closes a valid bag with the run up to then; `stop` ends the run with an
+    error naming the bag, `continue` finishes it unrecorded, metrics from the live samples."""
+    scn = load_scenario(PAPER).with_timing(duration_s=8.0, rate_hz=20.0)
+    out = small_disk / "run"
+    filled: list[int] = []
+
+    def filler() -> None:
+        mcap = out / "bag" / "bag_0.mcap"
+        deadline = time.monotonic() + 60.0
+        while not (mcap.exists() and mcap.stat().st_size > 20_000):
+            if time.monotonic() > deadline:
+                return
+            time.sleep(0.05)
+        filled.append(fill(small_disk))
+
+    thread = threading.Thread(target=filler, daemon=True)
+    thread.start()
+    overrides = {"recorder": {"reserve_mb": 0.5, "min_free_mb": 0.0}}
+    kwargs = dict(progress=None, param_overrides=overrides, on_disk_full=policy)
+    ns = f"/full_{policy}"
+    if policy == "stop":
+        with pytest.raises(RunError, match=r"the bag was closed early at t = .* stopped"):
+            run_graph(scn, "realtime", out, domain_id, ns, **kwargs)  # type: ignore[arg-type]
+    else:
+        result = run_graph(scn, "realtime", out, domain_id, ns, **kwargs)  # type: ignore[arg-type]
+        recording = result.metrics["graph"]["recording"]
+        assert "No space left on device" in recording["closed_early"]
+        assert recording["short"]  # the bag lacks the rest, said so
+        assert result.trajectory.t[-1] == pytest.approx(scn.duration_s - scn.dt, abs=0.2)
+    thread.join(10.0)
+    assert filled and filled[0] > 0
+    bag = read_bag(next((out / "bag").glob("*.mcap")))
+    assert bag.complete  # closed with its summary, not just a readable prefix
+    counts = metadata_counts(out / "bag")
+    poses = counts[f"{ns}/truth/pose"]
+    assert 20 <= poses < scn.steps  # the run up to the fill, not all of it
+    with AnyReader([out / "bag"]) as reader:
+        assert sum(1 for _ in reader.messages()) == sum(counts.values())
