@@ -71,6 +71,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             rt_priority=args.rt_priority,
             record=not args.no_record,
             on_node_exit=args.on_node_exit,
+            on_disk_full=args.on_disk_full,
         )
     except RunError as exc:
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
@@ -97,6 +98,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         live = compute_metrics(result.trajectory, run.eta_d)
         differ = sorted(k for k in live if live[k] != bag_metrics.get(k))
         verdict = "equal the live run" if not differ else f"differ from the live run in {differ}"
+        early = graph["recording"].get("closed_early")
+        if early:  # --on-disk-full continue
+            verdict += f" (the bag was closed early: {early}; it holds the run up to then)"
         print(
             f"bag {bag}: metrics read back from the bag {verdict}; report {report_path}",
             file=stream,
@@ -497,6 +501,23 @@ def cmd_variants(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_keystore(args: argparse.Namespace) -> int:
+    from dp_hil.graph.keystore import ENCLAVES, create
+
+    try:
+        made = create(args.directory)
+    except (RuntimeError, FileExistsError) as exc:
+        raise ValueError(str(exc)) from exc
+    for enclave, path in zip(ENCLAVES, made, strict=True):
+        print(f"enclave {enclave.name}: {path}")
+    print(
+        "use: ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce "
+        f"ROS_SECURITY_KEYSTORE={args.directory} ROS_SECURITY_ENCLAVE_OVERRIDE=/dp_hil "
+        "dp-hil run ... (needs a Fast DDS built with security: docs/security.md)"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dp-hil", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -528,6 +549,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="respawn",
         help="a control-side node that exits during the run: abort, continue without it (the "
         "plant's watchdog: zero thrust), or respawn it (default); the plant always aborts",
+    )
+    p_run.add_argument(
+        "--on-disk-full",
+        choices=("stop", "continue"),
+        default="stop",
+        help="the recorder closed the bag early (full disk; the bag stays valid): stop the run "
+        "(default) or continue it unrecorded (metrics from the live samples)",
     )
     p_run.add_argument(
         "--compare-simulate",
@@ -662,6 +690,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_ens.add_argument("--no-breakdown", action="store_true", help="skip the profile")
     p_ens.add_argument("--json", type=Path, default=None, help="write the figures as JSON")
     p_ens.set_defaults(func=cmd_bench_ensemble)
+    p_key = sub.add_parser(
+        "keystore",
+        help="a DDS-Security keystore (CA, enclaves /dp_hil and /dp_hil/monitor) made by openssl",
+    )
+    p_key.add_argument("directory", type=Path, help="new directory for the keystore")
+    p_key.set_defaults(func=cmd_keystore)
     p_par = sub.add_parser("params", help="write the nodes' --params-file for a scenario")
     p_par.add_argument("scenario")
     p_par.add_argument("--mode", choices=("lockstep", "realtime"), default="realtime")
