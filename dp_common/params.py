@@ -32,6 +32,8 @@ class ParamSpec:
     """One ROS parameter. read_only: fixed after start (vessel geometry); else tunable live.
 
     choices: the allowed values of a string parameter (also shown in its description).
+    runtime_only: set on a running node only (`ros2 param set`, fault injection), never by a
+    scenario: the in-process loop has nothing it could act on.
     """
 
     name: str
@@ -41,6 +43,7 @@ class ParamSpec:
     min_value: float | None = None
     max_value: float | None = None
     choices: tuple[str, ...] | None = None
+    runtime_only: bool = False
 
     def coerce(self, value: Any, where: str | None = None) -> ParamValue:
         """value as this parameter's ROS type; a wrong type is an error naming `where`."""

@@ -10,6 +10,9 @@ updates are `dp_observer.driver.navigate` and `track`, shared with the in-proces
 Samples further apart than max_gap_periods / rate_hz are a gap: logged, counted on
 /diagnostics, and both estimators restart at the next sample with a fix (the state estimate at
 that fix, d_hat from its last value) instead of integrating over the gap.
+A sensor sample that fails the input checks on its values (NaN, absurd, not a rotation) but is
+stamped right is a sample without that measurement: the estimator predicts (dead reckoning;
+passthrough holds the last value) and the loop goes on; counted as invalid_sensor_samples.
 """
 
 from __future__ import annotations
@@ -55,10 +58,10 @@ class ObserverNode(DpNode[ObserverSettings]):
         self._pub = self.publisher(DISTURBANCE_ESTIMATE)
         self._pose_pub = self.publisher(POSE)
         self._twist_pub = self.publisher(TWIST)
-        self.subscription(SENSOR_POSE, self._on_sensor_pose)
+        self.subscription(SENSOR_POSE, self._on_sensor_pose, on_invalid=self._no_pose)
         inputs = [SENSOR_POSE, self._thrust_topic]
         if self.settings.velocity:
-            self.subscription(SENSOR_TWIST, self._on_sensor_twist)
+            self.subscription(SENSOR_TWIST, self._on_sensor_twist, on_invalid=self._no_velocity)
             inputs.append(SENSOR_TWIST)
         self.subscription(self._thrust_topic, self._on_thrust)
         self.expect_input(*inputs)
@@ -79,6 +82,7 @@ class ObserverNode(DpNode[ObserverSettings]):
         self._gaps = 0
         self._last_gap_s = 0.0
         self._d_hat: np.ndarray | None = None  # the last estimate, kept across a gap
+        self._invalid = 0  # sensor samples whose values failed the checks
 
     def _fresh(self, stamp: int) -> bool:
         return self.active and (self._last_stamp is None or stamp > self._last_stamp)
@@ -88,6 +92,21 @@ class ObserverNode(DpNode[ObserverSettings]):
         stamp = stamp_ns(msg)
         if self._fresh(stamp):
             self._poses[stamp] = eta_from_sensor_pose(msg)
+            self._advance()
+
+    def _no_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        """A sensor sample whose values failed the checks: this sample has no fix."""
+        stamp = stamp_ns(msg)
+        if self._fresh(stamp):
+            self._invalid += 1
+            self._poses[stamp] = None
+            self._advance()
+
+    def _no_velocity(self, msg: TwistWithCovarianceStamped) -> None:
+        stamp = stamp_ns(msg)
+        if self._fresh(stamp):
+            self._invalid += 1
+            self._velocities[stamp] = None
             self._advance()
 
     def _on_sensor_twist(self, msg: TwistWithCovarianceStamped) -> None:
@@ -121,6 +140,10 @@ class ObserverNode(DpNode[ObserverSettings]):
             gap = last is not None and (stamp - last) * self.settings.rate_hz * 1e-9 > (
                 self.settings.max_gap_periods
             )
+            if last is None and y is None:  # the first estimate needs a fix
+                del self._poses[stamp]
+                self._velocities.pop(stamp, None)
+                continue
             if gap:
                 assert last is not None
                 if y is None:  # a restart needs a fix: go on to the next sample with one
@@ -196,6 +219,7 @@ class ObserverNode(DpNode[ObserverSettings]):
             "estimator": self.settings.estimator.kind,
             "samples_without_fix": self._no_fix,
             "input_gaps": self._gaps,
+            "invalid_sensor_samples": self._invalid,
         }
         if self._period_mismatch is not None:
             return WARN, f"stamps every {self._period_mismatch * 1e3:.3f} ms, not 1/rate_hz", values

@@ -35,6 +35,9 @@ from dp_plant.sensors import SensorConfig
 
 MODES = ("lockstep", "realtime")
 TIMEOUT_ACTIONS = ("zero", "hold")  # after command_timeout_periods without a valid command
+# What a failing position reference sends on sensors/pose while injected (the truth is untouched)
+SENSOR_FAULTS = ("none", "nan", "absurd", "zero_quaternion", "stale_stamp", "future_stamp")
+STALE_S, FUTURE_S = 10.0, 1e6  # the stamp offsets of stale_stamp and future_stamp
 
 
 def period_ns(rate_hz: float) -> int:
@@ -57,6 +60,7 @@ class PlantSettings:
     command_timeout_action: str = "zero"  # zero thrust (safe state) or hold the last command
     input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
     stranger_action: str = "safe"  # ignore every command while a stranger publishes them
+    inject_sensor_fault: str = "none"  # HIL fault injection on sensors/pose (run-time)
 
 
 def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
@@ -108,6 +112,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         sensors=sensor_config(v),
         command_timeout_periods=int(v["command_timeout_periods"]),
         command_timeout_action=str(v["command_timeout_action"]),
+        inject_sensor_fault=str(v["inject_sensor_fault"]),
         input_stamp_window_s=float(v["input_stamp_window_s"]),
         stranger_action=str(v["stranger_action"]),
     )
@@ -274,6 +279,16 @@ PLANT = NodeContract(
             choices=TIMEOUT_ACTIONS,
         ),
         STRANGER_SPEC,
+        ParamSpec(
+            "inject_sensor_fault",
+            "none",
+            "fault injection (HIL rehearsal), settable while running: what sensors/pose carries "
+            "instead of the measurement: nan (x), absurd (x = 1e12 m), zero_quaternion, "
+            "stale_stamp (10 s old), future_stamp (1e6 s ahead); none = the measurement",
+            read_only=False,
+            choices=SENSOR_FAULTS,
+            runtime_only=True,
+        ),
         ParamSpec(
             "lockstep_timeout_s",
             5.0,

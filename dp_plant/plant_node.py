@@ -11,6 +11,8 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
   k+1, else it is a deadline miss and the previous command is held (zero-order hold). The
   schedule starts when the command for the sample in progress arrives: that first round trip
   carries DDS matching and first-call costs and says nothing about the loop's timing.
+  A stall of the plant process (ticks the timer skipped) is caught up at the next tick: the
+  missed periods are integrated with the watchdog's thrust, so the stamps stay on wall time.
   Watchdog: from the command_timeout_periods-th period in a row without a valid command the
   thrusters get command_timeout_action (default zero thrust) and /diagnostics says ERROR with
   the cause; the first valid command ends it (logged with the number of periods lost).
@@ -28,12 +30,14 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.publisher import Publisher
 from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -63,12 +67,13 @@ from dp_hil.ros.topics import (
     TRUTH_TWIST,
 )
 from dp_plant.environment import PART_NAMES
-from dp_plant.params import PLANT, PlantSettings, period_ns
+from dp_plant.params import FUTURE_S, PLANT, STALE_S, PlantSettings, period_ns
 from dp_plant.plant import PlantConfig, PlantState, initial_state, plant_step, true_pose
 from dp_plant.sensors import measure
 
 # Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
 STATS_WINDOW = 10_000
+MAX_CATCH_UP_S = 10.0  # a longer stall of the plant moves its schedule instead
 
 
 class PlantNode(DpNode[PlantSettings]):
@@ -111,6 +116,9 @@ class PlantNode(DpNode[PlantSettings]):
         self._missing = 0  # realtime: periods in a row without a valid command
         self._watchdog_events = 0
         self._watchdog_steps = 0
+        self._injected = 0  # samples published with an injected sensor fault
+        self._catch_ups = 0  # stalls of this process caught up with
+        self._caught_up = 0  # periods integrated at once for them
         self._tick_timer: Timer | None = None
         self._clock_pub: Publisher | None = None
 
@@ -179,7 +187,11 @@ class PlantNode(DpNode[PlantSettings]):
         eta = true_pose(self._state)
         nu = self._state.nu
         m = measure(self.settings.sensors, self.settings.seed, self._k, eta, nu)
-        self._sensor_pose_pub.publish(sensor_pose_msg(m.eta, m.eta_std, stamp))
+        pose = sensor_pose_msg(m.eta, m.eta_std, stamp)
+        if self.settings.inject_sensor_fault != "none":
+            self._injected += 1
+            inject_sensor_fault(pose, self.settings.inject_sensor_fault)
+        self._sensor_pose_pub.publish(pose)
         if self._sensor_twist_pub is not None:
             self._sensor_twist_pub.publish(sensor_twist_msg(m.nu, m.nu_std, stamp))
         self._pose_pub.publish(pose_msg(eta, stamp))
@@ -235,8 +247,12 @@ class PlantNode(DpNode[PlantSettings]):
             self._safe_step()
             return
         # the tick that ends sample k is due at start + (k - k0 + 1) dt
+        now = time.monotonic()
         due = self._schedule_start + (self._k - self._schedule_k0) * self._dt
-        self._tick_late_ms.append((time.monotonic() - due - self._dt) * 1e3)
+        self._tick_late_ms.append((now - due - self._dt) * 1e3)
+        # whole periods whose ticks never came (this process stalled; the timer skips them)
+        elapsed = math.floor((now - self._schedule_start) / self._dt)
+        behind = elapsed - 1 - (self._k - self._schedule_k0)
         if self._command is None:
             self._take_delivered_commands()
         if self._command is None:
@@ -253,6 +269,30 @@ class PlantNode(DpNode[PlantSettings]):
             self._missing = 0
             u = self._command
         self._advance(u)
+        if behind > 0:
+            self._catch_up(behind)
+
+    def _catch_up(self, periods: int) -> None:
+        """The world does not wait for a stalled plant: integrate the periods whose ticks were
+        missed, with the watchdog's thrust (no command could come for them), so that the
+        stamps stay on the wall clock (the nodes' stamp window would reject a plant that
+        lags). Beyond MAX_CATCH_UP_S the schedule is re-anchored instead (time jumps)."""
+        limit = round(MAX_CATCH_UP_S / self._dt)
+        self._catch_ups += 1
+        done = min(periods, limit)
+        self.log.error(
+            f"behind schedule by {periods} periods ({periods * self._dt:.3f} s, this process "
+            f"stalled): {done} integrated at once with the watchdog's thrust"
+            + (f", the schedule moved by the other {periods - done}" if periods > done else "")
+        )
+        for _ in range(done):
+            if self._finished:
+                return
+            self._deadline_misses += 1
+            self._caught_up += 1
+            self._advance(self._watchdog())
+        if periods > done:
+            self._schedule_start += (periods - done) * self._dt
 
     def _watchdog(self) -> np.ndarray:
         """The thrust for a period without a valid command: the last one held, then, from the
@@ -381,6 +421,10 @@ class PlantNode(DpNode[PlantSettings]):
             "safe_state_steps": self._safe_steps,
             "watchdog_events": self._watchdog_events,
             "watchdog_steps": self._watchdog_steps,
+            "injected_sensor_faults": self._injected,
+            "catch_ups": self._catch_ups,
+            "caught_up_periods": self._caught_up,
+            "inject_sensor_fault": self.settings.inject_sensor_fault,
             "samples": self._latency_count,
         }
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
@@ -404,6 +448,20 @@ class PlantNode(DpNode[PlantSettings]):
 
     def finish(self) -> None:
         self.log.info(f"stopping at step {self._k}: {self._summary()}")
+
+
+def inject_sensor_fault(msg: PoseWithCovarianceStamped, fault: str) -> None:
+    """Turn a sensors/pose sample into what a failing position reference sends."""
+    if fault == "nan":
+        msg.pose.pose.position.x = math.nan
+    elif fault == "absurd":
+        msg.pose.pose.position.x = 1e12
+    elif fault == "zero_quaternion":
+        q = msg.pose.pose.orientation
+        q.x = q.y = q.z = q.w = 0.0
+    elif fault in ("stale_stamp", "future_stamp"):
+        offset = -STALE_S if fault == "stale_stamp" else FUTURE_S
+        msg.header.stamp = ns_to_time(max(0, stamp_ns(msg) + round(offset * 1e9)))
 
 
 def main(args: Sequence[str] | None = None) -> None:

@@ -5,6 +5,7 @@ Set here, before any test imports rclpy or starts a process, so children inherit
 
 import os
 import random
+from typing import Any
 
 import pytest
 
@@ -52,3 +53,15 @@ def no_node_survives():
     for pid in mine:
         os.kill(pid, 9)
     assert not mine, f"node processes survived the tests: {mine}"
+
+
+def pytest_terminal_summary(terminalreporter: Any) -> None:
+    """The fault table of test_faults.py, when it ran."""
+    import sys
+
+    module = sys.modules.get("test.test_faults")
+    table = getattr(module, "TABLE", None)
+    if table:
+        terminalreporter.section("fault table (realtime graph, test_faults.py)")
+        for line in [*table, "", *getattr(module, "NOTES", [])]:
+            terminalreporter.write_line(line)

@@ -105,7 +105,17 @@ def _through_params_file(scn: Any, node: str) -> Any:
     return CONTRACTS[node].settings(values)
 
 
-CASES = [(node, spec) for node, c in CONTRACTS.items() for spec in c.specs]
+CASES = [(node, spec) for node, c in CONTRACTS.items() for spec in c.specs if not spec.runtime_only]
+RUNTIME_ONLY = [
+    (node, spec) for node, c in CONTRACTS.items() for spec in c.specs if spec.runtime_only
+]
+
+
+@pytest.mark.parametrize(("node", "spec"), RUNTIME_ONLY, ids=[s.name for _, s in RUNTIME_ONLY])
+def test_a_runtime_only_parameter_is_refused_in_a_scenario(node: str, spec: ParamSpec) -> None:
+    _, changed_data = _case(node, spec)
+    with pytest.raises(ValueError, match=rf"{spec.name}: set on a running graph only"):
+        scenario_from_dict(changed_data)
 
 
 @pytest.mark.parametrize(("node", "spec"), CASES, ids=[f"{n}:{s.name}" for n, s in CASES])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -676,4 +677,38 @@ def test_every_chain_input_has_one_source_a_stranger_stops_it_until_gone(ros) ->
     assert spin_until(executor, lambda: len(out) == 2)  # resumed
     assert stamp_ns(out[1]) == 20
     source.destroy_node()
+    node.destroy_node()
+
+
+def test_a_stalled_plant_catches_up_so_its_stamps_stay_on_the_wall_clock(ros) -> None:
+    """Realtime 20 Hz; the process does not spin for 1 s (a stall: the timer skips those
+    ticks). The plant integrates the ~20 missed periods at the next tick (the watchdog's
+    thrust), counts them as deadline misses, and its stamps are back on wall time: the nodes'
+    stamp window would otherwise reject a plant that lags."""
+    ctx, executor = ros
+    node = PlantNode(
+        context=ctx,
+        namespace="/t_stall",
+        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_stall")
+    command = probe.commander()
+    seen: list[tuple[int, float]] = []
+
+    def answer(msg: PoseWithCovarianceStamped) -> None:
+        seen.append((stamp_ns(msg), time.time()))
+        command.publish(joint_state_msg(["stern_port", "stern_starboard", "bow"], [0.1] * 3,
+                                        stamp_ns(msg)))  # fmt: skip
+
+    probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
+    _bring_up(executor, node)
+    assert spin_until(executor, lambda: len(seen) >= 20)
+    time.sleep(1.0)  # nothing spins: the plant's ticks do not come
+    count = len(seen)
+    assert spin_until(executor, lambda: len(seen) >= count + 30)
+    lag = [wall - stamp * 1e-9 for stamp, wall in seen[count + 25 :]]
+    assert max(lag) < 0.15, lag  # within a few periods of the wall clock again
+    _, _, values = node.status()
+    assert values["catch_ups"] >= 1 and 15 <= values["caught_up_periods"] <= 25, values
     node.destroy_node()

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message
 
@@ -23,8 +24,9 @@ from dp_control.params import CONTROLLER
 from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import BagContents, read_bag
+from dp_hil.ros.checks import problem
 from dp_hil.ros.conversions import eta_from_pose
-from dp_hil.ros.topics import CHAIN_TOPICS, POSE, SETPOINT
+from dp_hil.ros.topics import CHAIN_TOPICS, DIAGNOSTICS, POSE, SETPOINT
 from dp_hil.sim.trajectory import Trajectory
 from dp_observer.driver import track
 from dp_observer.observer import ObserverConfig
@@ -71,6 +73,22 @@ def _namespace(contents: BagContents, info: dict[str, Any]) -> str:
     return poses[0][: -len("/" + POSE)]
 
 
+def _held_setpoint(contents: BagContents, ns: str) -> FloatArray | None:
+    """The setpoint the controller held at the end, as its last /diagnostics report says: not
+    every setpoint on the topic was accepted (NaN, too far: refused; anyone may publish)."""
+    held = None
+    for m in contents.messages:
+        if m.topic != DIAGNOSTICS:
+            continue
+        for status in deserialize_message(m.data, DiagnosticArray).status:
+            if status.name == "dp_hil/controller" and status.hardware_id == ns:
+                value = {kv.key: kv.value for kv in status.values}.get("setpoint")
+                parsed = yaml.safe_load(value) if value else None
+                if isinstance(parsed, list) and len(parsed) == 3:
+                    held = np.asarray(parsed, float)
+    return held
+
+
 def load_run(bag: Path) -> RecordedRun:
     """Read a bag directory (or .mcap file) recorded from a dp_hil graph."""
     contents = read_bag(bag)
@@ -88,9 +106,16 @@ def load_run(bag: Path) -> RecordedRun:
         raise ValueError(f"{bag}: no {ns}/{POSE} messages: nothing to analyse")
     skipped: dict[str, int] = {}
     traj = trajectory_from_samples(raw, plant.config.thruster_names, plant.config.B, skipped)
-    setpoints = raw.get(SETPOINT, [])
-    if setpoints:
-        eta_d = eta_from_pose(deserialize_message(setpoints[-1], PoseStamped))
+    held = _held_setpoint(contents, ns)
+    setpoints = [
+        msg
+        for msg in (deserialize_message(data, PoseStamped) for data in raw.get(SETPOINT, []))
+        if problem(msg, 0, 0.0) is None
+    ]
+    if held is not None:
+        eta_d = held
+    elif setpoints:
+        eta_d = eta_from_pose(setpoints[-1])
     else:
         sp = CONTROLLER.settings(params.get("controller")).initial_setpoint
         eta_d = sp if sp is not None else traj.eta[0]

@@ -6,6 +6,10 @@ The window compares the header stamp with the node's clock (sim time in lockstep
 realtime): a message older than the window is stale, one further ahead than it is from the
 future; 0 switches the check off (e.g. to feed recorded messages to a node). An empty frame id
 stands for the topic's frame (what `ros2 topic pub` sends by default).
+
+`header_problem` (stamp, frame) and `value_problem` (the values) apart: a sample whose header is
+right but whose values are not still marks its slot in time (the observer takes it as a sample
+without a fix, i.e. dead reckoning), one with a wrong stamp does not.
 """
 
 from __future__ import annotations
@@ -91,6 +95,18 @@ _FRAMES = {
 
 def problem(msg: Any, now_ns: int, window_s: float) -> str | None:
     """Why msg must not reach a core, or None. now_ns: the node's clock [ns]."""
+    return header_problem(msg, now_ns, window_s) or value_problem(msg)
+
+
+def value_problem(msg: Any) -> str | None:
+    """Why the values of msg are not a ship's (non-finite, absurd, not a rotation), or None."""
+    if isinstance(msg, Clock | DiagnosticArray):
+        return None
+    return _values(msg)
+
+
+def header_problem(msg: Any, now_ns: int, window_s: float) -> str | None:
+    """Why the stamp or the frame of msg is wrong, or None. now_ns: the node's clock [ns]."""
     if isinstance(msg, Clock | DiagnosticArray):
         return None
     header = getattr(msg, "header", None)
@@ -108,4 +124,4 @@ def problem(msg: Any, now_ns: int, window_s: float) -> str | None:
                 return f"stale: stamped {age:.3f} s before {where}"
             if -age > window_s:
                 return f"stamped {-age:.3f} s in the future of {where}"
-    return _values(msg)
+    return None

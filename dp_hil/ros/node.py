@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import gc
 import os
+import re
 import signal
 import sys
 import time
@@ -49,7 +50,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from dp_common.params import NodeContract
-from dp_hil.ros.checks import problem
+from dp_hil.ros.checks import header_problem, value_problem
 from dp_hil.ros.param_bridge import ParameterBridge
 from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES
 from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, NODES, message_class, publications
@@ -106,6 +107,7 @@ class DpNode(LifecycleNode, Generic[T]):
         self._reported_unmatched: list[str] | None = None
         self._rejected: dict[str, int] = {}  # topic -> input messages rejected by the checks
         self._last_rejection = ""
+        self._rejection_kinds: dict[str, str] = {}  # topic -> the last reason's kind
         self._sources: dict[str, _Source] = {}  # chain input -> its expected publisher
         self._checked: dict[str, Callable[[Any], None]] = {}  # topic -> callback behind checks
         self._stranger_events = 0
@@ -137,11 +139,13 @@ class DpNode(LifecycleNode, Generic[T]):
         callback: Callable[[Any], None],
         writers: int = 1,
         stamp_window: bool = True,
+        on_invalid: Callable[[Any], None] | None = None,
     ) -> Subscription:
-        """A subscription of a table topic; every message is checked first (`checks.problem`:
-        stamp window, frame, finite values) and a rejected one is counted, reported and never
+        """A subscription of a table topic; every message is checked first (`checks`: stamp
+        window, frame, finite values) and a rejected one is counted, reported and never
         handed to the callback. stamp_window False: an operator's command (the setpoint), not
-        a sample: any stamp."""
+        a sample: any stamp. on_invalid: called with a message whose header is right but whose
+        values are not (its stamp still marks a sample; the values must not be used)."""
         row = BY_NAME[topic]
 
         def checked(msg: Any) -> None:
@@ -150,11 +154,18 @@ class DpNode(LifecycleNode, Generic[T]):
             window = float(getattr(self.settings, "input_stamp_window_s", 0.0))
             window = window if stamp_window else 0.0
             now = self.get_clock().now().nanoseconds if window > 0.0 else 0
-            reason = problem(msg, now, window)
-            if reason is None:
-                callback(msg)
-            else:
+            reason = header_problem(msg, now, window)
+            if reason is not None:
                 self._reject(topic, reason)
+                return
+            reason = value_problem(msg)
+            if reason is None:
+                self._rejection_kinds.pop(topic, None)  # an episode of rejections is over
+                callback(msg)
+                return
+            self._reject(topic, reason)
+            if on_invalid is not None:
+                on_invalid(msg)
 
         sub = self.create_subscription(message_class(row.type), topic, checked, PROFILES[row.qos])
         self._endpoints.append(sub)
@@ -230,7 +241,10 @@ class DpNode(LifecycleNode, Generic[T]):
         count = self._rejected.get(topic, 0) + 1
         self._rejected[topic] = count
         self._last_rejection = f"{topic}: {reason}"
-        if count <= 3 or count % 100 == 0:  # the first ones and then every 100th
+        kind = re.sub(r"[-+.\d]+(e[-+]?\d+)?", "#", reason)  # the reason without its figures
+        new = self._rejection_kinds.get(topic) != kind  # a new kind or a new episode
+        self._rejection_kinds[topic] = kind
+        if new or count <= 3 or count % 100 == 0:  # each new one, the first, every 100th
             self.log.warning(f"rejected input #{count} on {topic}: {reason}")
 
     def table_publications(self) -> list[tuple[Any, int]]:

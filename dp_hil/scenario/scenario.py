@@ -411,6 +411,14 @@ def scenario_from_params(
     settings = {node: c.validated(values[node]) for node, c in CONTRACTS.items()}
     if not settings["plant"].duration_s > 0.0:
         raise ValueError("duration_s: a scenario needs a run length > 0 [s]")
+    for node, contract in CONTRACTS.items():
+        for spec in contract.specs:
+            if spec.runtime_only and values[node][spec.name] != spec.default:
+                raise ValueError(
+                    f"{spec.name}: set on a running graph only (`ros2 param set "
+                    f"/cs2/{node} {spec.name} ...`), not by a scenario (the in-process loop "
+                    "has nothing it could act on)"
+                )
     if values["observer"]["rate_hz"] != values["plant"]["rate_hz"]:
         raise ValueError(
             f"rate_hz: the plant runs at {values['plant']['rate_hz']:g} Hz but the observer "
