@@ -541,7 +541,9 @@ def test_a_setpoint_too_far_or_not_finite_is_refused_and_the_old_one_kept(ros) -
     ("text", "message"),
     [
         ("/**:\n  ros__parameters:\n    rate_hzz: 50.0\n", "unknown parameter(s) ['rate_hzz']"),
-        ("/**:\n  ros__parameters:\n    rate_hz: [1\n", "invalid arguments: Couldn't parse params"),
+        ("/**:\n  ros__parameters:\n    rate_hz: [1\n", "not valid YAML (line 4: expected ','"),
+        ("/**:\n  ros__parameters:\n    rate_hz: true\n", "expecting type 'DOUBLE': rate_hz"),
+        ("/**:\n  ros__parameters:\n    rate_hz: 3000.0\n", "out of range Min: 1.0, Max: 1000.0"),
     ],
 )
 def test_a_node_refuses_a_bad_params_file_in_one_line_exit_2(
@@ -559,6 +561,25 @@ def test_a_node_refuses_a_bad_params_file_in_one_line_exit_2(
     ours = [line for line in out.stderr.splitlines() if line.startswith("[dp_hil]")]
     assert len(ours) == 1 and message in ours[0], out.stderr
     assert "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr  # nothing else either
+
+
+def test_integer_values_are_taken_where_floats_are_meant_in_a_params_file(ros, tmp_path) -> None:
+    """`gains.K1: [2, 2, 2]` and `setpoint_max_step_m: 20` (YAML integers) in a params file
+    are the floats they stand for, as in a scenario file."""
+    ctx, _ = ros
+    node = ControllerNode(
+        context=ctx,
+        namespace="/t_int",
+        parameter_overrides=[
+            Parameter("gains.K1", value=[3, 3, 3]),
+            Parameter("setpoint_max_step_m", value=20),
+        ],
+    )
+    np.testing.assert_array_equal(np.diag(node.settings.config.law.K1), [3.0, 3.0, 3.0])
+    assert node.settings.setpoint_max_step_m == 20.0
+    assert node.get_parameter("gains.K1").type_ == Parameter.Type.DOUBLE_ARRAY
+    node.destroy_node()
 
 
 def test_a_strangers_commands_are_never_applied_and_the_plant_resumes_when_it_is_gone(ros) -> None:

@@ -29,16 +29,19 @@ own SIGINT/SIGTERM handlers that set a flag, and spin a SingleThreadedExecutor w
 from __future__ import annotations
 
 import gc
+import itertools
 import os
 import re
 import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from types import FrameType
 from typing import Any, Generic, TypeVar
 
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
@@ -458,11 +461,32 @@ def init_process(args: Sequence[str] | None) -> StopFlag:
     return StopFlag()
 
 
+def params_file_problem(args: Sequence[str]) -> str:
+    """Why a --params-file of args is not a readable YAML file ("" if none is, or all are)."""
+    for flag, path in itertools.pairwise(args):
+        if flag != "--params-file":
+            continue
+        try:
+            yaml.safe_load(Path(path).read_text())
+        except OSError as exc:
+            return f"--params-file {path}: {exc.strerror}"
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f"line {mark.line + 1}: " if mark is not None else ""
+            problem = getattr(exc, "problem", None) or type(exc).__name__
+            return f"--params-file {path}: not valid YAML ({where}{problem})"
+    return ""
+
+
 def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
     # before rclpy.init: the middleware's threads (receive, event, asynchronous publishing)
     # inherit the class, so none of them waits behind the recorder or the launcher
     rt_note = apply_rt_priority()
+    bad_file = params_file_problem(sys.argv[1:] if args is None else args)
+    if bad_file:  # rcl would print its own parse error first, then fail
+        print(f"[dp_hil] invalid arguments: {bad_file}", file=sys.stderr, flush=True)
+        return EXIT_BAD_PARAMETER
     try:
         stop = init_process(args)
     except RuntimeError as exc:  # rcl's RCLError, e.g. a --params-file that is not YAML

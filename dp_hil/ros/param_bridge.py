@@ -46,6 +46,23 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return d
 
 
+def widened(spec: ParamSpec, given: Parameter) -> Parameter:
+    """`given` as a double (array) when the spec's default is one and it holds integers (a
+    params file's `[2, 2, 2]` or `20` where gains or metres go), else unchanged."""
+    d = spec.default
+    value = given.value
+    if isinstance(d, float) and isinstance(value, int) and not isinstance(value, bool):
+        return Parameter(given.name, Parameter.Type.DOUBLE, float(value))
+    floats = isinstance(d, list | tuple) and all(isinstance(x, float) for x in d)
+    if (
+        floats
+        and given.type_ == Parameter.Type.INTEGER_ARRAY
+        and not any(isinstance(x, bool) for x in value)
+    ):
+        return Parameter(given.name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in value])
+    return given
+
+
 class ParameterBridge(Generic[T]):
     """Holds the current validated settings of a node; on_change runs after an accepted change."""
 
@@ -55,7 +72,11 @@ class ParameterBridge(Generic[T]):
         self._contract = contract
         self._on_change = on_change
         self._names = {s.name for s in contract.specs}
+        overrides = node._parameter_overrides  # the params file's and -p values, by name
         for spec in contract.specs:
+            given = overrides.get(spec.name)
+            if given is not None:  # an integer (array) where a float (array) is meant: 2 -> 2.0
+                overrides[spec.name] = widened(spec, given)
             node.declare_parameter(spec.name, spec.default, descriptor(spec))
         self.values: dict[str, Any] = {
             s.name: node.get_parameter(s.name).value for s in contract.specs
