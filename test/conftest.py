@@ -5,6 +5,9 @@ Set here, before any test imports rclpy or starts a process, so children inherit
 
 import os
 import random
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -65,3 +68,30 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
         terminalreporter.section("fault table (realtime graph, test_faults.py)")
         for line in [*table, "", *getattr(module, "NOTES", [])]:
             terminalreporter.write_line(line)
+    config = getattr(module, "CONFIG_TABLE", None)
+    if config:
+        terminalreporter.section("configuration errors (test_faults.py)")
+        for line in ["| file | result | message |", "|---|---|---|", *config]:
+            terminalreporter.write_line(line)
+
+
+def _mount(where: Path, size_kib: int) -> None:
+    where.mkdir(parents=True, exist_ok=True)
+    out = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size_kib}k", "tmpfs", str(where)],
+        capture_output=True,
+        text=True,
+    )
+    if out.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here ({out.stderr.strip() or out.returncode})")
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A real 4 MiB tmpfs (needs root, as CI runs; skipped with the reason otherwise)."""
+    disk = tmp_path / "disk"
+    _mount(disk, 4096)
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)

@@ -6,10 +6,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
-import threading
-import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -17,32 +13,8 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 from dp_hil.bag.bagfile import RESERVE_FILE, BagWriter, metadata_counts, read_bag
-from dp_hil.graph.launcher import RunError, run_graph
-from dp_hil.scenario.scenario import load_scenario
 
-PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
 POSE_TYPE = "geometry_msgs/msg/PoseStamped"
-
-
-def _mount(where: Path, size_kib: int) -> None:
-    where.mkdir(parents=True, exist_ok=True)
-    out = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={size_kib}k", "tmpfs", str(where)],
-        capture_output=True,
-        text=True,
-    )
-    if out.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here ({out.stderr.strip() or out.returncode})")
-
-
-@pytest.fixture
-def small_disk(tmp_path: Path) -> Iterator[Path]:
-    disk = tmp_path / "disk"
-    _mount(disk, 4096)
-    try:
-        yield disk
-    finally:
-        subprocess.run(["umount", "-l", str(disk)], check=False)
 
 
 def fill(disk: Path) -> int:
@@ -136,49 +108,3 @@ def test_no_room_for_the_reserve_is_a_one_line_error(small_disk: Path) -> None:
     with pytest.raises(ValueError, match=r"no room for the bag's 64 MiB reserve"):
         BagWriter(small_disk / "bag", reserve_bytes=64 << 20)
     assert not (small_disk / "bag" / RESERVE_FILE).exists()
-
-
-@pytest.mark.graph
-@pytest.mark.parametrize("policy", ["stop", "continue"])
-def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
-    small_disk: Path, domain_id: int, policy: str
-) -> None:
-    """Realtime paper run with its artefacts on a 4 MiB disk that another writer fills 2 s
-    in: the recorder closes a valid bag with the run up to then; `stop` ends the run with an
-    error naming the bag, `continue` finishes it unrecorded, metrics from the live samples."""
-    scn = load_scenario(PAPER).with_timing(duration_s=8.0, rate_hz=20.0)
-    out = small_disk / "run"
-    filled: list[int] = []
-
-    def filler() -> None:
-        mcap = out / "bag" / "bag_0.mcap"
-        deadline = time.monotonic() + 60.0
-        while not (mcap.exists() and mcap.stat().st_size > 20_000):
-            if time.monotonic() > deadline:
-                return
-            time.sleep(0.05)
-        filled.append(fill(small_disk))
-
-    thread = threading.Thread(target=filler, daemon=True)
-    thread.start()
-    overrides = {"recorder": {"reserve_mb": 0.5, "min_free_mb": 0.0}}
-    kwargs = dict(progress=None, param_overrides=overrides, on_disk_full=policy)
-    ns = f"/full_{policy}"
-    if policy == "stop":
-        with pytest.raises(RunError, match=r"the bag was closed early at t = .* stopped"):
-            run_graph(scn, "realtime", out, domain_id, ns, **kwargs)  # type: ignore[arg-type]
-    else:
-        result = run_graph(scn, "realtime", out, domain_id, ns, **kwargs)  # type: ignore[arg-type]
-        recording = result.metrics["graph"]["recording"]
-        assert "No space left on device" in recording["closed_early"]
-        assert recording["short"]  # the bag lacks the rest, said so
-        assert result.trajectory.t[-1] == pytest.approx(scn.duration_s - scn.dt, abs=0.2)
-    thread.join(10.0)
-    assert filled and filled[0] > 0
-    bag = read_bag(next((out / "bag").glob("*.mcap")))
-    assert bag.complete  # closed with its summary, not just a readable prefix
-    counts = metadata_counts(out / "bag")
-    poses = counts[f"{ns}/truth/pose"]
-    assert 20 <= poses < scn.steps  # the run up to the fill, not all of it
-    with AnyReader([out / "bag"]) as reader:
-        assert sum(1 for _ in reader.messages()) == sum(counts.values())

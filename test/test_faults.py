@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import threading
 import time
@@ -32,8 +33,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
+from dp_hil.bag.bagfile import metadata_counts, read_bag
 from dp_hil.graph.launcher import RunError, RunResult, run_graph
 from dp_hil.ros.conversions import (
     eta_from_pose,
@@ -43,8 +46,14 @@ from dp_hil.ros.conversions import (
     tau_from_wrench,
 )
 from dp_hil.ros.qos import CHAIN_QOS, SETPOINT_QOS
-from dp_hil.scenario.scenario import merged, read_scenario_data, scenario_from_dict
+from dp_hil.scenario.scenario import (
+    load_scenario,
+    merged,
+    read_scenario_data,
+    scenario_from_dict,
+)
 from test.ros_helpers import private_context
+from test.test_disk_full import fill
 
 pytestmark = pytest.mark.graph
 PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
@@ -356,7 +365,7 @@ def test_kill_9_of_the_plant_or_the_recorder_ends_the_run_and_leaves_a_valid_bag
     """Not respawned (the vessel's state, the bag's file): the launcher stops the run at once
     with an error naming the node, stops every other process; the bag holds the run up to then
     (plant: closed by the recorder; recorder: readable as it is, `bag repair` completes it)."""
-    from dp_hil.bag.bagfile import read_bag, repair
+    from dp_hil.bag.bagfile import repair
 
     scn = scenario_from_dict(read_scenario_data(PAPER), "paper").with_timing(20.0, RATE_HZ)
     ns = f"/kill_{victim}"
@@ -402,6 +411,74 @@ def test_kill_9_of_the_plant_or_the_recorder_ends_the_run_and_leaves_a_valid_bag
     _write_table()
 
 
+@pytest.mark.parametrize("policy", ["stop", "continue"])
+def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
+    small_disk: Path, domain_id: int, policy: str
+) -> None:
+    """Realtime paper run with its artefacts on a 4 MiB disk that another writer fills 2 s
+    in: the recorder closes a valid bag with the run up to then; `stop` ends the run with an
+    error naming the bag, `continue` finishes it unrecorded, metrics from the live samples."""
+    scn = load_scenario(PAPER).with_timing(duration_s=8.0, rate_hz=20.0)
+    out = small_disk / "run"
+    full_at: list[float] = []  # wall time the disk was full
+    filled: list[int] = []
+
+    def filler() -> None:
+        mcap = out / "bag" / "bag_0.mcap"
+        deadline = time.monotonic() + 60.0
+        while not (mcap.exists() and mcap.stat().st_size > 20_000):
+            if time.monotonic() > deadline:
+                return
+            time.sleep(0.05)
+        filled.append(fill(small_disk))
+        full_at.append(time.time())
+
+    thread = threading.Thread(target=filler, daemon=True)
+    thread.start()
+    overrides = {"recorder": {"reserve_mb": 0.5, "min_free_mb": 0.0}}
+    kwargs = dict(progress=None, param_overrides=overrides, on_disk_full=policy)
+    ns = f"/full_{policy}"
+    if policy == "stop":
+        with pytest.raises(RunError, match=r"the bag was closed early at t = .* stopped"):
+            run_graph(scn, "realtime", out, domain_id, ns, **kwargs)  # type: ignore[arg-type]
+        reaction = "bag closed early (valid, indexed); the run stops with an error naming it"
+    else:
+        reaction = "bag closed early (valid, indexed); the run goes on unrecorded"
+        result = run_graph(scn, "realtime", out, domain_id, ns, **kwargs)  # type: ignore[arg-type]
+        recording = result.metrics["graph"]["recording"]
+        assert "No space left on device" in recording["closed_early"]
+        assert recording["short"]  # the bag lacks the rest, said so
+        assert result.trajectory.t[-1] == pytest.approx(scn.duration_s - scn.dt, abs=0.2)
+    thread.join(10.0)
+    assert filled and filled[0] > 0
+    bag = read_bag(next((out / "bag").glob("*.mcap")))
+    assert bag.complete  # closed with its summary, not just a readable prefix
+    counts = metadata_counts(out / "bag")
+    poses = counts[f"{ns}/truth/pose"]
+    stamps = sorted(stamp_ns(deserialize(m.data)) for m in bag.by_topic(f"{ns}/truth/pose"))
+    assert set(np.diff(stamps)) == {round(scn.dt * 1e9)}  # none missing before the fill
+    assert 20 <= poses < scn.steps  # the run up to the fill, not all of it
+    with AnyReader([out / "bag"]) as reader:
+        assert sum(1 for _ in reader.messages()) == sum(counts.values())
+    log = (out / "logs" / "recorder.log").read_text()
+    said = re.search(r"\[ERROR\] \[(\d+\.\d+)\] \[[\w.]+\]: bag closed early", log)
+    assert said is not None, log[-2000:]
+    detected = float(said.group(1)) - full_at[0]
+    TABLE.append(
+        f"| full disk under the recorder (--on-disk-full {policy}) | {detected:.2f} s "
+        f"| {reaction} | - | recorded up to the fill: {poses} of {scn.steps + 1} "
+        "samples, none missing before it |"
+    )
+    _write_table()
+
+
+def deserialize(data: bytes) -> PoseStamped:
+    from rclpy.serialization import deserialize_message
+
+    msg: PoseStamped = deserialize_message(data, PoseStamped)
+    return msg
+
+
 def _is(pid: str, module: str, ns: str) -> bool:
     try:
         cmd = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
@@ -413,3 +490,50 @@ def _is(pid: str, module: str, ns: str) -> bool:
 def _write_table() -> None:
     Path("runs").mkdir(exist_ok=True)
     Path("runs/fault_table.md").write_text("\n".join([*TABLE, "", *NOTES]) + "\n")
+
+
+SCN = "name: x\nduration_s: 1\n"
+CAMPAIGN = "name: c\nduration_s: 5\n"
+CONFIG_CASES = [
+    ("simulate", "empty scenario file", "", "the scenario file is empty"),
+    ("run", "YAML syntax error", SCN + "rate_hz: [1, 2\n", "line 4: expected"),
+    ("simulate", "a string for a number", "name: x\nduration_s: ten\n", "expected a number"),
+    ("run", "a bool for a number", SCN + "rate_hz: true\n", "rate_hz: expected a number"),
+    ("simulate", "a string for a bool", SCN + "fuzzy: {enabled: 'false'}\n", "true or false"),
+    ("run", "out of range", SCN + "rate_hz: 5000\n", "rate_hz must be in [1, 1000]"),
+    ("simulate", "unknown key", SCN + "ratehz: 50\n", "ratehz: unknown key"),
+    ("run", "a runtime-only key", SCN + "plant: {inject_sensor_fault: nan}\n", "running graph"),
+    ("campaign", "campaign: unknown key", CAMPAIGN + "axez: {seed: [1]}\n", "axez: unknown key"),
+    (
+        "campaign",
+        "campaign: seeds not integers",
+        CAMPAIGN + "axes:\n  scenario: {a: PAPER}\n  seed: [1.5]\n",
+        "seeds are integers",
+    ),
+]
+
+
+@pytest.mark.parametrize(("command", "case", "text", "says"), CONFIG_CASES)
+def test_a_malformed_file_is_one_line_exit_2_before_any_process_starts(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    command: str,
+    case: str,
+    text: str,
+    says: str,
+) -> None:
+    from dp_hil.cli import main
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(text.replace("PAPER", str(PAPER)))
+    before = set(_pids("dp_plant.plant_node"))
+    out = tmp_path / "out"
+    code = main([command, str(path), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and says in err[0] and str(path) in err[0], err
+    assert set(_pids("dp_plant.plant_node")) == before and not (out / "logs").exists()
+    message = err[0].replace(str(path), "FILE")
+    CONFIG_TABLE.append(f"| `dp-hil {command}`: {case} | exit 2 | {message} |")
+
+
+CONFIG_TABLE: list[str] = []
