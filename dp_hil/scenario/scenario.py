@@ -182,7 +182,7 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         raise ValueError(f"scenario must be a mapping, got {type(data).__name__}")
     for key in data:
         if key not in _TOP_LEVEL:
-            raise ValueError(f"{key}: unknown key; allowed: {sorted(_TOP_LEVEL)}")
+            raise ValueError(f"{key}: unknown key; allowed: {sorted(set(_TOP_LEVEL))}")
     p = _Params()
     for key in ("rate_hz", "duration_s"):
         if key in data:
