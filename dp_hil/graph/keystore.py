@@ -110,7 +110,8 @@ def permissions_xml(enclave: Enclave) -> str:
 def _openssl(*args: str, cwd: Path) -> None:
     out = subprocess.run(["openssl", *args], cwd=cwd, capture_output=True, text=True)
     if out.returncode != 0:
-        raise RuntimeError(f"openssl {args[0]} failed: {out.stderr.strip().splitlines()[-1]}")
+        why = (out.stderr.strip().splitlines() or [f"exit code {out.returncode}"])[-1]
+        raise RuntimeError(f"openssl {args[0]} failed: {why}")
 
 
 def _sign(document: Path, ca: Path, key: Path) -> Path:

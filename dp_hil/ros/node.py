@@ -263,8 +263,12 @@ class DpNode(LifecycleNode, Generic[T]):
             if source.sub.get_publisher_count() > 0 and not source.sole:
                 self._identify(source)
                 if not source.sole:
-                    seen = ", ".join(source.others) or "not identified yet"
-                    short.append(f"{topic} (source {source.node}; also: {seen})")
+                    seen = (
+                        "also " + ", ".join(source.others)
+                        if source.others
+                        else "not in the ROS graph yet"
+                    )
+                    short.append(f"{topic} (source {source.node}: {seen})")
         return short
 
     # --- lifecycle ----------------------------------------------------------------------
