@@ -83,6 +83,7 @@ class ObserverNode(DpNode[ObserverSettings]):
         self._last_gap_s = 0.0
         self._d_hat: np.ndarray | None = None  # the last estimate, kept across a gap
         self._invalid = 0  # sensor samples whose values failed the checks
+        self._missing_velocity = 0  # sensor samples whose velocity never came
 
     def _fresh(self, stamp: int) -> bool:
         return self.active and (self._last_stamp is None or stamp > self._last_stamp)
@@ -131,7 +132,12 @@ class ObserverNode(DpNode[ObserverSettings]):
         while self._poses:
             stamp = min(self._poses)
             if velocity and stamp not in self._velocities:
-                return  # wait for the velocity measurement of this sample
+                if len(self._poses) < 3:
+                    return  # wait for the velocity measurement of this sample
+                # it never came (refused, or lost): this sample has no velocity, the next ones
+                # must not wait behind it for ever
+                self._velocities[stamp] = None
+                self._missing_velocity += 1
             y = self._poses[stamp]
             nu_m = self._velocities.get(stamp) if velocity else None
             tau, dt = None, 0.0
@@ -220,6 +226,7 @@ class ObserverNode(DpNode[ObserverSettings]):
             "samples_without_fix": self._no_fix,
             "input_gaps": self._gaps,
             "invalid_sensor_samples": self._invalid,
+            "missing_velocity_samples": self._missing_velocity,
         }
         if self._period_mismatch is not None:
             return WARN, f"stamps every {self._period_mismatch * 1e3:.3f} ms, not 1/rate_hz", values

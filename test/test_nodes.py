@@ -733,3 +733,37 @@ def test_a_stalled_plant_catches_up_so_its_stamps_stay_on_the_wall_clock(ros) ->
     _, _, values = node.status()
     assert values["catch_ups"] >= 1 and 15 <= values["caught_up_periods"] <= 25, values
     node.destroy_node()
+
+
+def test_a_sensor_sample_whose_velocity_never_comes_does_not_block_the_observer(ros) -> None:
+    """sensors/twist of sample 1 lost (refused, or its stranger still there): once three
+    samples wait behind it, sample 1 is estimated without a velocity (passthrough: the last
+    one held) and the rest follow; before, the observer waited for it for ever."""
+    ctx, executor = ros
+    node = ObserverNode(context=ctx, namespace="/t_novel", parameter_overrides=_overrides())
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_novel")
+    pose, twist, applied = (
+        probe.pub(PoseWithCovarianceStamped, "sensors/pose"),
+        probe.pub(TwistWithCovarianceStamped, "sensors/twist"),
+        probe.pub(WrenchStamped, "thrust/applied"),
+    )
+    poses, twists = (
+        probe.listen(PoseStamped, "state/pose"),
+        probe.listen(TwistStamped, "state/twist"),
+    )
+    probe.listen(WrenchStamped, "disturbance/estimate")  # a reader of each output: activation
+    _bring_up(executor, node)
+    probe.wait_matched(executor, pose, twist, applied)
+    period = 10_000_000
+    for k in range(6):
+        pose.publish(sensor_pose_msg([1.0 + 0.001 * k, 2.0, 0.3], np.zeros(3), k * period))
+        if k != 1:
+            twist.publish(sensor_twist_msg([0.1 + 0.01 * k, 0.0, 0.0], np.zeros(3), k * period))
+        applied.publish(wrench_msg([1.0, 0.0, 0.0], k * period))
+    assert spin_until(executor, lambda: len(poses) >= 5)
+    stamps = [stamp_ns(m) for m in poses]
+    assert stamps[:4] == [0, period, 2 * period, 3 * period], stamps
+    np.testing.assert_array_equal(nu_from_twist(twists[1]), [0.1, 0.0, 0.0])  # held
+    assert node.status()[2]["missing_velocity_samples"] == 1
+    node.destroy_node()
