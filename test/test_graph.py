@@ -174,7 +174,10 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
             # moves the mean, not the median; timing figures are `dp-hil run`'s, not a test's)
             rate = 1.0 / float(np.median(np.diff(window[:, 0])))
             assert rate == pytest.approx(50.0, rel=0.1)
-            np.testing.assert_array_equal(np.diff(window[:, 1]), 20_000_000)  # stamps: k * period
+            # stamps: k * period (as integers: a float64 of ~1.8e18 ns rounds to 256 ns, and
+            # round-half-even made it 19999744 / 20000256 for one epoch in CI)
+            stamps = np.array([stamp for _, stamp in arrivals[-100:]], dtype=np.int64)
+            np.testing.assert_array_equal(np.diff(stamps), 20_000_000)
             names = {f"dp_hil/{n}" for n in NODE_MODULES}
             assert spin_until(executor, lambda: names <= reporters, 10.0), reporters
             executor.shutdown()
@@ -261,8 +264,11 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
             assert set(states().values()) == {State.PRIMARY_STATE_INACTIVE}
             graph.activate_all(time.monotonic() + 30.0)
             assert set(states().values()) == {State.PRIMARY_STATE_ACTIVE}
-            assert spin_until(executor, lambda: len(applied) >= 10, 30.0)
-            assert np.abs(applied[-1][2]).max() > 1.0  # the paper's transient: tens of N
+            # the paper's transient: tens of N (the first samples may be the watchdog's zero
+            # thrust when a process of this VM stalls at start-up)
+            assert spin_until(
+                executor, lambda: any(np.abs(a[2]).max() > 1.0 for a in applied), 30.0
+            ), applied[-5:]
 
             # deactivate the plant: the period in progress is completed with zero thrust
             in_progress = poses[-1]  # the plant may be one sample further
