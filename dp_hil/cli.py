@@ -501,6 +501,20 @@ def cmd_variants(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from dp_hil.graph.bench import bench, table
+
+    scn = load_scenario(args.scenario)
+    result = bench(scn, args.quick, args.domain_id, sys.stderr, args.rt_priority)
+    text = table(result)
+    print(json.dumps(result, indent=2) if args.json else text)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "bench.md").write_text(text + "\n")
+        (args.out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
+    return 0
+
+
 def cmd_keystore(args: argparse.Namespace) -> int:
     from dp_hil.graph.keystore import ENCLAVES, create
 
@@ -690,6 +704,22 @@ def build_parser() -> argparse.ArgumentParser:
     p_ens.add_argument("--no-breakdown", action="store_true", help="skip the profile")
     p_ens.add_argument("--json", type=Path, default=None, help="write the figures as JSON")
     p_ens.set_defaults(func=cmd_bench_ensemble)
+    p_bench = sub.add_parser(
+        "bench",
+        help="the graph against the middleware: in-process, a bare chain per executor, lockstep "
+        "with and without recording, realtime at 50/100/200 Hz (table, --json)",
+    )
+    p_bench.add_argument(
+        "scenario", nargs="?", default="config/scenarios/paper.yaml", help="default: paper"
+    )
+    p_bench.add_argument("--quick", action="store_true", help="500 steps, 5 s realtime runs")
+    p_bench.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    p_bench.add_argument("--out", type=Path, default=None, help="write bench.md and bench.json")
+    p_bench.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID")
+    p_bench.add_argument(
+        "--rt-priority", type=int, default=10, help="realtime runs: SCHED_FIFO as `run` (0: off)"
+    )
+    p_bench.set_defaults(func=cmd_bench)
     p_key = sub.add_parser(
         "keystore",
         help="a DDS-Security keystore (CA, enclaves /dp_hil and /dp_hil/monitor) made by openssl",
