@@ -146,16 +146,15 @@ class ObserverNode(DpNode[ObserverSettings]):
             gap = last is not None and (stamp - last) * self.settings.rate_hz * 1e-9 > (
                 self.settings.max_gap_periods
             )
-            if last is None and y is None:  # the first estimate needs a fix
+            # the first estimate, and a restart after a gap, need a fix (and, passthrough, a
+            # velocity): without, go on to the next sample that has them
+            starts = last is None or gap
+            if starts and (y is None or (estimator.kind == "passthrough" and nu_m is None)):
                 del self._poses[stamp]
                 self._velocities.pop(stamp, None)
                 continue
             if gap:
                 assert last is not None
-                if y is None:  # a restart needs a fix: go on to the next sample with one
-                    del self._poses[stamp]
-                    self._velocities.pop(stamp, None)
-                    continue
                 self._restart((stamp - last) * 1e-9, stamp)
             elif last is not None:
                 if needs_thrust:

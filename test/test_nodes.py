@@ -767,3 +767,32 @@ def test_a_sensor_sample_whose_velocity_never_comes_does_not_block_the_observer(
     np.testing.assert_array_equal(nu_from_twist(twists[1]), [0.1, 0.0, 0.0])  # held
     assert node.status()[2]["missing_velocity_samples"] == 1
     node.destroy_node()
+
+
+def test_the_observer_starts_at_the_first_sample_it_can_start_from(ros) -> None:
+    """passthrough needs a velocity to start: the first samples' twists lost, the observer
+    neither dies (navigate refuses such a start) nor waits; it starts at sample 3."""
+    ctx, executor = ros
+    node = ObserverNode(context=ctx, namespace="/t_start", parameter_overrides=_overrides())
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_start")
+    pose, twist, applied = (
+        probe.pub(PoseWithCovarianceStamped, "sensors/pose"),
+        probe.pub(TwistWithCovarianceStamped, "sensors/twist"),
+        probe.pub(WrenchStamped, "thrust/applied"),
+    )
+    poses = probe.listen(PoseStamped, "state/pose")
+    probe.listen(TwistStamped, "state/twist")
+    probe.listen(WrenchStamped, "disturbance/estimate")
+    _bring_up(executor, node)
+    probe.wait_matched(executor, pose, twist, applied)
+    period = 10_000_000
+    for k in range(8):
+        pose.publish(sensor_pose_msg([1.0, 2.0, 0.3], np.zeros(3), k * period))
+        if k >= 3:
+            twist.publish(sensor_twist_msg([0.1, 0.0, 0.0], np.zeros(3), k * period))
+        applied.publish(wrench_msg([1.0, 0.0, 0.0], k * period))
+    assert spin_until(executor, lambda: len(poses) >= 5)
+    assert stamp_ns(poses[0]) == 3 * period
+    assert node.lifecycle_state() == "active"
+    node.destroy_node()
