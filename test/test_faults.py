@@ -63,6 +63,7 @@ PERIOD = 1.0 / RATE_HZ
 # Station keeping at the paper's setpoint under its disturbance d = [1, 1, 0.1] N: with zero
 # thrust the vessel drifts at about |d| / m = 0.05 m/s^2, so a 5 s outage moves it ~0.6 m.
 BOUND_M = 2.0
+SETTLED = 10  # samples in a row with the allocator's command: control is back
 TABLE: list[str] = []  # the table's lines, filled by the tests
 NOTES: list[str] = []  # lines under it
 TABLE_HEADER = (
@@ -304,8 +305,15 @@ def _row(fault: Fault, lab: Lab, until: float) -> tuple[str, float | None, float
     window = [s for s, t in lost if t < until]
     back = None
     if window:
-        last_lost_t = max(t for s, t in lost if s in window)
-        back = last_lost_t + PERIOD - fault.cleared_at
+        # control is back at the first sample after the outage from which SETTLED samples in
+        # a row had the allocator's command (a single later miss is not the fault's)
+        lost_set = set(window)
+        first_lost = min(t for s, t in lost if s in lost_set)
+        for i, (_, t) in enumerate(after):
+            run = after[i : i + SETTLED]
+            if t > first_lost and len(run) == SETTLED and not lost_set & {r for r, _ in run}:
+                back = t - fault.cleared_at
+                break
     elif not fault.interrupts:
         back = 0.0
     back = None if back is None else max(0.0, back)
