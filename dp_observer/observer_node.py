@@ -97,17 +97,16 @@ class ObserverNode(DpNode[ObserverSettings]):
 
     def _no_pose(self, msg: PoseWithCovarianceStamped) -> None:
         """A sensor sample whose values failed the checks: this sample has no fix."""
-        stamp = stamp_ns(msg)
-        if self._fresh(stamp):
-            self._invalid += 1
-            self._poses[stamp] = None
-            self._advance()
+        self._without(self._poses, stamp_ns(msg))
 
     def _no_velocity(self, msg: TwistWithCovarianceStamped) -> None:
-        stamp = stamp_ns(msg)
+        self._without(self._velocities, stamp_ns(msg))
+
+    def _without(self, samples: dict[int, np.ndarray | None], stamp: int) -> None:
+        """The sample at stamp has no such measurement (None: the estimator predicts)."""
         if self._fresh(stamp):
             self._invalid += 1
-            self._velocities[stamp] = None
+            samples[stamp] = None
             self._advance()
 
     def _on_sensor_twist(self, msg: TwistWithCovarianceStamped) -> None:

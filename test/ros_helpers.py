@@ -5,10 +5,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.signals import SignalHandlerOptions
 
 
@@ -31,3 +33,11 @@ def spin_until(
             return False
         executor.spin_once(timeout_sec=0.02)
     return True
+
+
+def bring_up(executor: SingleThreadedExecutor, node: Any) -> None:
+    """configure, then activate once the node's endpoints are matched (as a manager does)."""
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert node.lifecycle_state() == "inactive"
+    assert spin_until(executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
+    assert node.lifecycle_state() == "active"

@@ -33,6 +33,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
@@ -104,7 +105,8 @@ class Lab:
         return self.stamps[0][1] if self.stamps else None
 
 
-def _pids(module: str) -> list[int]:
+def _pids(module: str, ns: str = NS) -> list[int]:
+    """The processes running `python -m module` in namespace ns."""
     out = []
     for pid in os.listdir("/proc"):
         if not pid.isdigit():
@@ -113,7 +115,7 @@ def _pids(module: str) -> list[int]:
             cmd = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
         except OSError:
             continue
-        if module.encode() in cmd and f"__ns:={NS}".encode() in cmd:
+        if module.encode() in cmd and f"__ns:={ns}".encode() in cmd:
             out.append(int(pid))
     return out
 
@@ -385,8 +387,7 @@ def test_kill_9_of_the_plant_or_the_recorder_ends_the_run_and_leaves_a_valid_bag
         mcap = tmp_path / "bag" / "bag_0.mcap"
         while time.monotonic() < deadline:
             if mcap.exists() and mcap.stat().st_size > 30_000:  # ~3 s of the run
-                pids = [int(p) for p in os.listdir("/proc") if p.isdigit() and _is(p, module, ns)]
-                for pid in pids:
+                for pid in _pids(module, ns):
                     os.kill(pid, signal.SIGKILL)
                 killed.append(time.monotonic())
                 return
@@ -463,7 +464,8 @@ def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
     assert bag.complete  # closed with its summary, not just a readable prefix
     counts = metadata_counts(out / "bag")
     poses = counts[f"{ns}/truth/pose"]
-    stamps = sorted(stamp_ns(deserialize(m.data)) for m in bag.by_topic(f"{ns}/truth/pose"))
+    truth = bag.by_topic(f"{ns}/truth/pose")
+    stamps = sorted(stamp_ns(deserialize_message(m.data, PoseStamped)) for m in truth)
     assert set(np.diff(stamps)) == {round(scn.dt * 1e9)}  # none missing before the fill
     assert 20 <= poses < scn.steps  # the run up to the fill, not all of it
     with AnyReader([out / "bag"]) as reader:
@@ -478,21 +480,6 @@ def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
         "samples, none missing before it |"
     )
     _write_table()
-
-
-def deserialize(data: bytes) -> PoseStamped:
-    from rclpy.serialization import deserialize_message
-
-    msg: PoseStamped = deserialize_message(data, PoseStamped)
-    return msg
-
-
-def _is(pid: str, module: str, ns: str) -> bool:
-    try:
-        cmd = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
-    except OSError:
-        return False
-    return module.encode() in cmd and f"__ns:={ns}".encode() in cmd
 
 
 def _write_table() -> None:

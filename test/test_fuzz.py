@@ -30,7 +30,6 @@ from geometry_msgs.msg import (
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
@@ -55,7 +54,7 @@ from dp_hil.ros.qos import CHAIN_QOS, SETPOINT_QOS
 from dp_hil.scenario.scenario import load_scenario
 from dp_observer.observer_node import ObserverNode
 from dp_plant.plant_node import PlantNode
-from test.ros_helpers import private_context, spin_until
+from test.ros_helpers import bring_up, private_context, spin_until
 
 PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
 ANY = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -114,10 +113,7 @@ def controller(domain_id: int) -> Iterator[tuple[Any, ...]]:
         )
         out: list[Any] = []
         probe.create_subscription(WrenchStamped, "control/wrench", out.append, CHAIN_QOS)
-        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-        assert spin_until(
-            executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS
-        )
+        bring_up(executor, node)
         yield node, executor, pubs, out, [0]
         executor.shutdown()
         node.destroy_node()
@@ -264,10 +260,7 @@ def fuzzed(request: Any, domain_id: int) -> Iterator[tuple[Any, ...]]:
         outputs: list[Any] = []
         for topic, kind in spec.outputs:
             listener.create_subscription(kind, topic, outputs.append, CHAIN_QOS)
-        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-        assert spin_until(
-            executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS
-        )
+        bring_up(executor, node)
         yield node, executor, pubs, outputs, [0]
         executor.shutdown()
         node.destroy_node()

@@ -49,7 +49,7 @@ from dp_observer.observer_node import ObserverNode
 from dp_plant.environment import Weather
 from dp_plant.plant import PlantConfig, initial_state, plant_step
 from dp_plant.plant_node import PlantNode
-from test.ros_helpers import private_context, spin_until
+from test.ros_helpers import bring_up, private_context, spin_until
 
 
 @pytest.fixture
@@ -98,12 +98,22 @@ def _overrides(**values: Any) -> list[Parameter]:
     return _params(**{"input_stamp_window_s": 0.0, "stranger_action": "report", **values})
 
 
-def _bring_up(executor: SingleThreadedExecutor, node: Any) -> None:
-    """configure, then activate once the node's endpoints are matched (as a manager does)."""
-    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-    assert node.lifecycle_state() == "inactive"
-    assert spin_until(executor, lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS)
-    assert node.lifecycle_state() == "active"
+class ObserverRig:
+    """An observer node brought up with a probe publishing its inputs (sensors/pose,
+    sensors/twist, thrust/applied) and listening to its three outputs."""
+
+    def __init__(self, ctx: Any, executor: SingleThreadedExecutor, ns: str) -> None:
+        self.node = ObserverNode(context=ctx, namespace=ns, parameter_overrides=_overrides())
+        executor.add_node(self.node)
+        probe = Probe(ctx, executor, ns)
+        self.pose = probe.pub(PoseWithCovarianceStamped, "sensors/pose")
+        self.twist = probe.pub(TwistWithCovarianceStamped, "sensors/twist")
+        self.applied = probe.pub(WrenchStamped, "thrust/applied")
+        self.estimates = probe.listen(WrenchStamped, "disturbance/estimate")
+        self.poses = probe.listen(PoseStamped, "state/pose")
+        self.twists = probe.listen(TwistStamped, "state/twist")
+        bring_up(executor, self.node)
+        probe.wait_matched(executor, self.pose, self.twist, self.applied)
 
 
 def test_invalid_gain_at_start_raises_naming_the_parameter(ros) -> None:
@@ -178,7 +188,7 @@ def test_controller_computes_eq_15_for_inputs_matched_by_stamp(ros) -> None:
         probe.pub(WrenchStamped, "disturbance/estimate"),
     )
     out = probe.listen(WrenchStamped, "control/wrench")
-    _bring_up(executor, node)
+    bring_up(executor, node)
     probe.wait_matched(executor, pose, twist, dhat)
     eta, nu, d_hat = [5.0, 5.0, 0.17], [0.1, 0.0, 0.01], [0.9, 1.1, 0.1]
     # out of order, and an unmatched pose of another stamp in between
@@ -196,22 +206,10 @@ def test_controller_computes_eq_15_for_inputs_matched_by_stamp(ros) -> None:
 def test_observer_estimates_each_sensor_sample_once_its_predecessors_thrust_is_known(
     ros,
 ) -> None:
-    ctx, executor = ros
-    node = ObserverNode(context=ctx, namespace="/t_obs", parameter_overrides=_overrides())
-    executor.add_node(node)
-    probe = Probe(ctx, executor, "/t_obs")
-    pose, twist, applied = (
-        probe.pub(PoseWithCovarianceStamped, "sensors/pose"),
-        probe.pub(TwistWithCovarianceStamped, "sensors/twist"),
-        probe.pub(WrenchStamped, "thrust/applied"),
-    )
-    out = probe.listen(WrenchStamped, "disturbance/estimate")
-    poses, twists = (
-        probe.listen(PoseStamped, "state/pose"),
-        probe.listen(TwistStamped, "state/twist"),
-    )
-    _bring_up(executor, node)
-    probe.wait_matched(executor, pose, twist, applied)
+    _, executor = ros
+    rig = ObserverRig(*ros, "/t_obs")
+    node, pose, twist, applied = rig.node, rig.pose, rig.twist, rig.applied
+    out, poses, twists = rig.estimates, rig.poses, rig.twists
     period = 10_000_000
     nu0, nu1, tau0 = [0.1, 0.0, 0.0], [0.12, 0.01, 0.0], [3.0, 1.0, 0.2]
     eta0, eta1 = [1.0, 2.0, 0.3], [1.001, 2.0, 0.3]
@@ -247,7 +245,7 @@ def test_allocator_publishes_named_thruster_forces_with_the_same_stamp(ros) -> N
     wrench = probe.pub(WrenchStamped, "control/wrench")
     out = probe.listen(JointState, "thrust/command")
     sent = probe.listen(WrenchStamped, "thrust/allocated")
-    _bring_up(executor, node)
+    bring_up(executor, node)
     probe.wait_matched(executor, wrench)
     wrench.publish(wrench_msg([20.0, -3.0, 1.0], 7))
     assert spin_until(executor, lambda: len(out) >= 1 and len(sent) >= 1)
@@ -335,7 +333,7 @@ def test_realtime_plant_watchdog_zeroes_the_thrusters_without_commands_and_resum
             command.publish(joint_state_msg(names, u, stamp))
 
     probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
-    _bring_up(executor, node)
+    bring_up(executor, node)
     health: list[tuple[Any, str]] = []
 
     def watch() -> bool:
@@ -377,7 +375,7 @@ def test_controller_restarts_its_fuzzy_weights_after_an_input_gap(ros) -> None:
         probe.pub(WrenchStamped, "disturbance/estimate"),
     )
     out = probe.listen(WrenchStamped, "control/wrench")
-    _bring_up(executor, node)
+    bring_up(executor, node)
     probe.wait_matched(executor, pose, twist, dhat)
     period = 10_000_000
     stamps = [k * period for k in range(8)] + [200 * period]  # 192 periods of nothing
@@ -402,20 +400,9 @@ def test_controller_restarts_its_fuzzy_weights_after_an_input_gap(ros) -> None:
 
 
 def test_observer_restarts_after_an_input_gap_keeping_its_estimate(ros) -> None:
-    ctx, executor = ros
-    node = ObserverNode(context=ctx, namespace="/t_ogap", parameter_overrides=_overrides())
-    executor.add_node(node)
-    probe = Probe(ctx, executor, "/t_ogap")
-    pose, twist, applied = (
-        probe.pub(PoseWithCovarianceStamped, "sensors/pose"),
-        probe.pub(TwistWithCovarianceStamped, "sensors/twist"),
-        probe.pub(WrenchStamped, "thrust/applied"),
-    )
-    out = probe.listen(WrenchStamped, "disturbance/estimate")
-    probe.listen(PoseStamped, "state/pose")
-    probe.listen(TwistStamped, "state/twist")
-    _bring_up(executor, node)
-    probe.wait_matched(executor, pose, twist, applied)
+    _, executor = ros
+    rig = ObserverRig(*ros, "/t_ogap")
+    node, pose, twist, applied, out = rig.node, rig.pose, rig.twist, rig.applied, rig.estimates
     period = 10_000_000  # rate_hz 100, max_gap_periods 10
     for i, k in enumerate([*range(6), 500]):
         nu = [0.1 + 0.01 * k if k < 500 else 0.3, 0.0, 0.0]
@@ -452,7 +439,7 @@ def test_bad_inputs_are_rejected_counted_and_never_reach_the_core(ros) -> None:
         probe.pub(WrenchStamped, "disturbance/estimate"),
     )
     out = probe.listen(WrenchStamped, "control/wrench")
-    _bring_up(executor, node)
+    bring_up(executor, node)
     probe.wait_matched(executor, pose, twist, dhat)
     now = time.time_ns()
     good = pose_msg([0.5, 0.5, 0.1], now)
@@ -519,7 +506,7 @@ def test_a_setpoint_too_far_or_not_finite_is_refused_and_the_old_one_kept(ros) -
     probe.pub(WrenchStamped, "disturbance/estimate")
     probe.listen(WrenchStamped, "control/wrench")
     setpoint = probe.node.create_publisher(PoseStamped, "setpoint", SETPOINT_QOS)
-    _bring_up(executor, node)
+    bring_up(executor, node)
     assert spin_until(executor, lambda: setpoint.get_subscription_count() > 0)
     far, nan = pose_msg([1e6, 0.0, 0.0], 0), pose_msg([float("nan"), 0.0, 0.0], 0)
     near = pose_msg([5.0, -3.0, 0.5], 0)  # stamp 0 (ros2 topic pub's): a command, any stamp
@@ -616,7 +603,7 @@ def test_a_strangers_commands_are_never_applied_and_the_plant_resumes_when_it_is
         command.publish(joint_state_msg(names, u, stamp))
 
     probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
-    _bring_up(executor, node)
+    bring_up(executor, node)
     errors: list[str] = []
 
     def watch() -> bool:
@@ -723,7 +710,7 @@ def test_a_stalled_plant_catches_up_so_its_stamps_stay_on_the_wall_clock(ros) ->
                                         stamp_ns(msg)))  # fmt: skip
 
     probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
-    _bring_up(executor, node)
+    bring_up(executor, node)
     assert spin_until(executor, lambda: len(seen) >= 20)
     time.sleep(1.0)  # nothing spins: the plant's ticks do not come
     count = len(seen)
@@ -739,22 +726,10 @@ def test_a_sensor_sample_whose_velocity_never_comes_does_not_block_the_observer(
     """sensors/twist of sample 1 lost (refused, or its stranger still there): once three
     samples wait behind it, sample 1 is estimated without a velocity (passthrough: the last
     one held) and the rest follow; before, the observer waited for it for ever."""
-    ctx, executor = ros
-    node = ObserverNode(context=ctx, namespace="/t_novel", parameter_overrides=_overrides())
-    executor.add_node(node)
-    probe = Probe(ctx, executor, "/t_novel")
-    pose, twist, applied = (
-        probe.pub(PoseWithCovarianceStamped, "sensors/pose"),
-        probe.pub(TwistWithCovarianceStamped, "sensors/twist"),
-        probe.pub(WrenchStamped, "thrust/applied"),
-    )
-    poses, twists = (
-        probe.listen(PoseStamped, "state/pose"),
-        probe.listen(TwistStamped, "state/twist"),
-    )
-    probe.listen(WrenchStamped, "disturbance/estimate")  # a reader of each output: activation
-    _bring_up(executor, node)
-    probe.wait_matched(executor, pose, twist, applied)
+    _, executor = ros
+    rig = ObserverRig(*ros, "/t_novel")
+    node, pose, twist, applied = rig.node, rig.pose, rig.twist, rig.applied
+    poses, twists = rig.poses, rig.twists
     period = 10_000_000
     for k in range(6):
         pose.publish(sensor_pose_msg([1.0 + 0.001 * k, 2.0, 0.3], np.zeros(3), k * period))
@@ -772,20 +747,9 @@ def test_a_sensor_sample_whose_velocity_never_comes_does_not_block_the_observer(
 def test_the_observer_starts_at_the_first_sample_it_can_start_from(ros) -> None:
     """passthrough needs a velocity to start: the first samples' twists lost, the observer
     neither dies (navigate refuses such a start) nor waits; it starts at sample 3."""
-    ctx, executor = ros
-    node = ObserverNode(context=ctx, namespace="/t_start", parameter_overrides=_overrides())
-    executor.add_node(node)
-    probe = Probe(ctx, executor, "/t_start")
-    pose, twist, applied = (
-        probe.pub(PoseWithCovarianceStamped, "sensors/pose"),
-        probe.pub(TwistWithCovarianceStamped, "sensors/twist"),
-        probe.pub(WrenchStamped, "thrust/applied"),
-    )
-    poses = probe.listen(PoseStamped, "state/pose")
-    probe.listen(TwistStamped, "state/twist")
-    probe.listen(WrenchStamped, "disturbance/estimate")
-    _bring_up(executor, node)
-    probe.wait_matched(executor, pose, twist, applied)
+    _, executor = ros
+    rig = ObserverRig(*ros, "/t_start")
+    node, pose, twist, applied, poses = rig.node, rig.pose, rig.twist, rig.applied, rig.poses
     period = 10_000_000
     for k in range(8):
         pose.publish(sensor_pose_msg([1.0, 2.0, 0.3], np.zeros(3), k * period))

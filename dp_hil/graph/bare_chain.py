@@ -28,7 +28,7 @@ from rosgraph_msgs.msg import Clock
 from dp_hil.ros.conversions import ns_to_time, stamp_ns
 from dp_hil.ros.node import StopFlag
 from dp_hil.ros.qos import CLOCK_QOS, PROFILES
-from dp_hil.ros.topics import CLOCK, TOPICS, Topic, existing, message_class, readers
+from dp_hil.ros.topics import BY_NAME, CLOCK, Topic, existing, message_class, readers
 
 ROLES = ("plant", "observer", "controller", "allocator")
 EXECUTORS = ("single", "events")
@@ -142,7 +142,7 @@ class BareNode:
 
 
 def _per_run(topic: str) -> int | None:
-    return next(t.per_run for t in TOPICS if t.name == topic)
+    return BY_NAME[topic].per_run
 
 
 def main(argv: Sequence[str] | None = None) -> int:
