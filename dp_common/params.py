@@ -241,6 +241,8 @@ WINDOW_SPEC = ParamSpec(
 
 # One source per chain topic: a publisher on a node's input other than the one the topic table
 # names (this namespace's plant, observer, controller or allocator) is a stranger.
+# the rclpy executors a node process may spin (dp_hil.ros.node.make_executor); first: default
+EXECUTORS = ("events", "single")
 STRANGER_ACTIONS = ("safe", "report")
 STRANGER_SPEC = ParamSpec(
     "stranger_action",

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from dp_common.params import EXECUTORS
 from dp_hil.analysis.metrics import compute_metrics, summary_lines
 from dp_hil.scenario.scenario import Scenario, load_scenario
 
@@ -56,10 +57,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _link_spec(text: str) -> Any:
+    from dp_hil.graph.link import LinkSpec
+
+    try:
+        return LinkSpec.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from dp_hil.graph.launcher import RunError, run_graph
 
     scn = _load(args)
+    if args.link is not None and args.split is None:
+        print("dp-hil run: error: --link needs --split netns (two hosts)", file=sys.stderr)
+        return 2
     try:
         result = run_graph(
             scn,
@@ -72,6 +85,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             record=not args.no_record,
             on_node_exit=args.on_node_exit,
             on_disk_full=args.on_disk_full,
+            executor=args.executor,
+            split=args.split,
+            link=args.link,
+            sensor_qos=args.sensor_qos,
         )
     except RunError as exc:
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
@@ -502,11 +519,26 @@ def cmd_variants(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from dp_hil.graph.bench import bench, table
+    from dp_hil.graph.bench import bench, link_table, link_table_runs, table
 
     scn = load_scenario(args.scenario)
-    result = bench(scn, args.quick, args.domain_id, sys.stderr, args.rt_priority)
-    text = table(result)
+    result: Any
+    if args.links:
+        result = link_table_runs(
+            scn, args.duration, args.rate, args.domain_id, sys.stderr, args.rt_priority
+        )
+        text = link_table(result)
+    else:
+        result = bench(
+            scn,
+            args.quick,
+            args.domain_id,
+            sys.stderr,
+            args.rt_priority,
+            args.profile,
+            args.cprofile,
+        )
+        text = table(result)
     print(json.dumps(result, indent=2) if args.json else text)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -582,6 +614,37 @@ def build_parser() -> argparse.ArgumentParser:
         default=10,
         help="realtime mode: SCHED_FIFO priority of the nodes (0 = normal "
         "scheduling; needs CAP_SYS_NICE, else the nodes warn and run normally)",
+    )
+    p_run.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default=None,
+        help="the nodes' rclpy executor: events (default; rclpy.experimental.EventsExecutor) "
+        "or single (SingleThreadedExecutor); docs/performance.md compares them",
+    )
+    p_run.add_argument(
+        "--split",
+        choices=("netns",),
+        default=None,
+        help="netns: the vessel (plant) and the control computer (the rest) in two network "
+        "namespaces joined by a veth pair, DDS over UDP across it (needs root; "
+        "docs/performance.md)",
+    )
+    p_run.add_argument(
+        "--link",
+        type=_link_spec,
+        default=None,
+        metavar="delay=MS,jitter=MS,loss=P",
+        help="with --split netns: a link with this one-way delay, jitter (standard deviation) "
+        "and loss (fraction or percent) between the two hosts, emulated in user space "
+        "(dp_hil.graph.link); e.g. delay=10,jitter=1,loss=1%%",
+    )
+    p_run.add_argument(
+        "--sensor-qos",
+        choices=("reliable", "best_effort"),
+        default="reliable",
+        help="QoS of the sensor path (sensors/pose, sensors/twist): reliable (default) or "
+        "best_effort (a lost sample is not repeated)",
     )
     p_run.set_defaults(func=cmd_run)
     p_ana = sub.add_parser("analyze", help="metrics, the paper's figures and report.md of a bag")
@@ -718,6 +781,28 @@ def build_parser() -> argparse.ArgumentParser:
     p_bench.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID")
     p_bench.add_argument(
         "--rt-priority", type=int, default=10, help="realtime runs: SCHED_FIFO as `run` (0: off)"
+    )
+    p_bench.add_argument(
+        "--profile",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="also a lockstep run whose nodes write their CPU time per step into DIR",
+    )
+    p_bench.add_argument(
+        "--cprofile", action="store_true", help="with --profile: cProfile data too (<node>.prof)"
+    )
+    p_bench.add_argument(
+        "--links",
+        action="store_true",
+        help="instead: the link table of --split netns (delay 0/2/10 ms, jitter 1 ms, loss "
+        "0/1/5 %%, reliable and best-effort sensor path; needs root)",
+    )
+    p_bench.add_argument(
+        "--duration", type=float, default=20.0, help="--links: seconds per run (default 20)"
+    )
+    p_bench.add_argument(
+        "--rate", type=float, default=50.0, help="--links: sample rate [Hz] (default 50)"
     )
     p_bench.set_defaults(func=cmd_bench)
     p_key = sub.add_parser(

@@ -73,7 +73,12 @@ from dp_plant.sensors import measure
 
 # Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
 STATS_WINDOW = 10_000
-MAX_CATCH_UP_S = 10.0  # a longer stall of the plant moves its schedule instead
+MAX_CATCH_UP_S = 10.0
+POSE_KEYS = (
+    "north_m",
+    "east_m",
+    "yaw_rad",
+)  # the true pose in /diagnostics  # a longer stall of the plant moves its schedule instead
 
 
 class PlantNode(DpNode[PlantSettings]):
@@ -94,6 +99,7 @@ class PlantNode(DpNode[PlantSettings]):
         self._epoch_ns = 0
         self._started = False
         self._finished = False
+        self._final_answered = False  # the command for the last sample came (not integrated)
         self._stopping = False  # realtime deactivation: the tick in progress applies zero
         self._command: np.ndarray | None = None  # command for the current stamp, if arrived
         self._held = np.zeros(len(self._cfg.thrusters))
@@ -176,17 +182,22 @@ class PlantNode(DpNode[PlantSettings]):
     def _stamp(self, k: int) -> int:
         return self._epoch_ns + k * self._period_ns
 
+    def now_ns(self) -> int | None:
+        """With sample_clock the plant is the clock: the stamp of its sample in progress."""
+        return self._stamp(self._k) if self.sample_clock else super().now_ns()
+
     def _publish_sample(self) -> None:
+        self._publish_sensors()
+        self._publish_truth()
+
+    def _publish_sensors(self) -> None:
+        """Sample k: what the sensors give (the control side waits for it)."""
         stamp = self._stamp(self._k)
-        if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=ns_to_time(stamp)))
         self._command = None
         self._published_at[self._k] = time.monotonic()
         self._published_at.pop(self._k - 100, None)
-        # what the sensors give first (the control side waits for it), then the truth
         eta = true_pose(self._state)
-        nu = self._state.nu
-        m = measure(self.settings.sensors, self.settings.seed, self._k, eta, nu)
+        m = measure(self.settings.sensors, self.settings.seed, self._k, eta, self._state.nu)
         pose = sensor_pose_msg(m.eta, m.eta_std, stamp)
         if self.settings.inject_sensor_fault != "none":
             self._injected += 1
@@ -194,11 +205,21 @@ class PlantNode(DpNode[PlantSettings]):
         self._sensor_pose_pub.publish(pose)
         if self._sensor_twist_pub is not None:
             self._sensor_twist_pub.publish(sensor_twist_msg(m.nu, m.nu_std, stamp))
-        self._pose_pub.publish(pose_msg(eta, stamp))
-        self._twist_pub.publish(twist_msg(nu, stamp))
+
+    def _publish_truth(self) -> None:
+        """Sample k for the recorder and the analysis (/clock, truth), after the sensors: the
+        control side starts on them meanwhile."""
+        stamp = self._stamp(self._k)
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ClockMsg(clock=ns_to_time(stamp)))
+        self._pose_pub.publish(pose_msg(true_pose(self._state), stamp))
+        self._twist_pub.publish(twist_msg(self._state.nu, stamp))
 
     def _on_command(self, msg: JointState) -> None:
         self.mark_input(THRUST_COMMAND)
+        if self._finished and not self._final_answered and stamp_ns(msg) == self._stamp(self._k):
+            self._final_answered = True  # the chain has answered every sample: say so at once
+            self.publish_diagnostics()
         if not self._started or self._finished:
             return
         try:
@@ -344,17 +365,21 @@ class PlantNode(DpNode[PlantSettings]):
         step = plant_step(self._cfg, self._state, u, self._k * self._dt, self._dt)
         if np.any(step.u_applied != u):
             self._saturated_steps += 1
+        # first what the control side reads (the thrust over [t_k, t_k+1], sample k+1), then
+        # what only the recorder reads
         self._applied_pub.publish(wrench_msg(step.tau_applied, stamp))
-        self._truth_pub.publish(wrench_msg(step.d, stamp))
-        self._environment_pub.publish(named_values_msg(PART_NAMES, step.environment, stamp))
         self._held = step.u_applied
         self._state = step.state
         self._k += 1
-        self._publish_sample()
+        self._publish_sensors()
+        self._truth_pub.publish(wrench_msg(step.d, stamp))
+        self._environment_pub.publish(named_values_msg(PART_NAMES, step.environment, stamp))
+        self._publish_truth()
         if self._last_k is not None and self._k >= self._last_k:
             self._finished = True
             self._cancel_ticks()
             self.log.info(f"finished: {self._k} steps, {self._summary()}")
+            self.publish_diagnostics()  # the launcher follows the run on /diagnostics
 
     def _supervise(self) -> None:
         """Deactivate once finished; report a lockstep command that does not come."""
@@ -426,7 +451,10 @@ class PlantNode(DpNode[PlantSettings]):
             "caught_up_periods": self._caught_up,
             "inject_sensor_fault": self.settings.inject_sensor_fault,
             "samples": self._latency_count,
+            "last_sample_answered": self._final_answered,
         }
+        eta = true_pose(self._state)  # where the vessel is (the launcher's progress line)
+        values.update({k: f"{v:.4f}" for k, v in zip(POSE_KEYS, eta, strict=True)})
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
         if self._timeouts and self._timeout_reported_k == self._k:
             return ERROR, f"lockstep: waiting for command k={self._k}", values

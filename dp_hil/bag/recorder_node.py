@@ -10,6 +10,12 @@ a best-effort publisher; a transient-local one would not match a volatile publis
 only if every publisher is, transient-local only if every publisher is. Log time is the DDS
 receive time, publish time the source time. New topics are picked up while recording.
 
+Intake in batches: the subscriptions belong to a second node of the process ("intake") that no
+executor spins, so no message wakes the recorder; every TAKE_PERIOD_S a timer takes what each
+reader queue holds (DDS keeps receiving and acknowledging meanwhile, up to READER_DEPTH per
+topic) and writes it in receive-time order. A wake-up per message made the recorder the
+graph's largest CPU user, taking a core from the loop (docs/performance.md).
+
 Full disk (dp_hil.bag.bagfile): the bag is closed early, valid and indexed, with everything up to
 then; the recorder stays up, reports ERROR on /diagnostics (bag_closed_early: the cause) and
 counts what it no longer records; the launcher stops or continues the run by its policy.
@@ -18,11 +24,12 @@ counts what it no longer records; the launcher stops or continues the run by its
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
@@ -37,6 +44,7 @@ GLOBAL_TOPICS = (CLOCK, DIAGNOSTICS)
 READER_DEPTH = LOSSLESS_READER_DEPTH
 DRAIN_QUIET_S = 0.3
 DRAIN_MAX_S = 5.0
+TAKE_PERIOD_S = 0.02  # 50 takes/s: ~70 messages per topic per take at 250 samples/s
 
 
 def adapted_qos(publishers: Sequence[TopicEndpointInfo]) -> QoSProfile:
@@ -63,6 +71,15 @@ def offered(p: TopicEndpointInfo) -> QosDict:
 class RecorderNode(DpNode[RecorderSettings]):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", RECORDER, **kwargs)
+        # the readers' node: not spun (global arguments off: the command line's node-name remap
+        # would give it the recorder's name)
+        self._intake = Node(
+            f"{self.get_name()}_intake",
+            namespace=self.get_namespace(),
+            context=self.context,
+            use_global_arguments=False,
+            start_parameter_services=False,
+        )
         self._bag: BagWriter | None = None
         self._recorded: dict[str, Any] = {}
         self._skipped: dict[str, str] = {}
@@ -81,6 +98,7 @@ class RecorderNode(DpNode[RecorderSettings]):
         self._early: str | None = None
         self._timers = [
             self.create_timer(0.25, self._discover, clock=self.steady),
+            self.create_timer(TAKE_PERIOD_S, self._take, clock=self.steady),
             self.create_timer(min(0.1, s.flush_period_s), self._maybe_flush, clock=self.steady),
         ]
         self._discover()
@@ -119,7 +137,7 @@ class RecorderNode(DpNode[RecorderSettings]):
             self.destroy_timer(timer)
         self._timers = []
         for sub in self._recorded.values():
-            self.destroy_subscription(sub)
+            self._intake.destroy_subscription(sub)
         self._recorded = {}
         self._close()
 
@@ -151,12 +169,8 @@ class RecorderNode(DpNode[RecorderSettings]):
                 [offered(p) for p in publishers],
                 str(publishers[0].topic_type_hash),
             )
-            self._recorded[topic] = self.create_subscription(
-                msg_type,
-                topic,
-                cast(Callable[[bytes], None], self._writer_for(topic)),
-                adapted_qos(publishers),
-                raw=True,
+            self._recorded[topic] = self._intake.create_subscription(
+                msg_type, topic, _never_called, adapted_qos(publishers), raw=True
             )
 
     def _skip(self, topic: str, why: str) -> None:
@@ -164,22 +178,27 @@ class RecorderNode(DpNode[RecorderSettings]):
             self._skipped[topic] = why
             self.log.warning(f"not recording {topic}: {why}")
 
-    def _writer_for(self, topic: str) -> Callable[[bytes, dict[str, int]], None]:
-        assert self._bag is not None
+    def _take(self) -> int:
+        """Write what every reader queue holds, in receive-time order; returns how many."""
+        if self._bag is None:
+            return 0
+        batch: list[tuple[int, int, str, bytes]] = []
+        for topic, sub in self._recorded.items():
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    data, info = taken
+                    received = info.get("received_timestamp") or time.time_ns()
+                    batch.append((received, info.get("source_timestamp") or received, topic, data))
+        if not batch:
+            return 0
+        self._last_write = time.monotonic()
+        batch.sort(key=lambda m: m[0])
         write = self._bag.write
-
-        def record(data: bytes, info: dict[str, int]) -> None:
-            self._last_write = time.monotonic()
-            write(
-                topic,
-                data,
-                info.get("received_timestamp") or time.time_ns(),
-                info.get("source_timestamp"),
-            )
-            if self._early is None and self._bag is not None and self._bag.closed_early:
-                self._notice_early_close()
-
-        return record
+        for received, source, topic, data in batch:
+            write(topic, data, received, source)
+        if self._early is None and self._bag.closed_early:
+            self._notice_early_close()
+        return len(batch)
 
     def health(self) -> tuple[int, str, dict[str, Any]]:
         if self._bag is None:
@@ -192,7 +211,7 @@ class RecorderNode(DpNode[RecorderSettings]):
             return ERROR, f"bag closed early: {self._bag.closed_early}", values
         return OK, f"{len(self._recorded)} topics", values
 
-    def drain(self, executor: SingleThreadedExecutor) -> None:
+    def drain(self, executor: Executor) -> None:
         """Take what the publishers' reliable history still delivers: until quiet for
         DRAIN_QUIET_S (at most DRAIN_MAX_S), so a stop right after the run loses nothing."""
         if self._bag is None:
@@ -200,10 +219,13 @@ class RecorderNode(DpNode[RecorderSettings]):
         deadline = time.monotonic() + DRAIN_MAX_S
         self._last_write = max(self._last_write, time.monotonic())
         while time.monotonic() < min(deadline, self._last_write + DRAIN_QUIET_S):
-            executor.spin_once(timeout_sec=0.05)
+            if not self._take():
+                executor.spin_once(timeout_sec=0.05)
 
     def finish(self) -> None:
+        self._take()
         self._close()
+        self._intake.destroy_node()
 
     def _close(self) -> None:
         if self._bag is None:
@@ -222,6 +244,10 @@ class RecorderNode(DpNode[RecorderSettings]):
             f"; {bag.not_recorded} not recorded after it closed early" if bag.closed_early else ""
         )
         self.log.info(f"closed {bag.path}: {total} messages{lost or ''}")
+
+
+def _never_called(msg: Any) -> None:
+    """The intake node is not spun: its subscriptions are read by RecorderNode._take."""
 
 
 def main(args: Sequence[str] | None = None) -> None:

@@ -20,18 +20,17 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
+from dp_common.params import EXECUTORS
 from dp_hil.ros.conversions import ns_to_time, stamp_ns
-from dp_hil.ros.node import StopFlag
+from dp_hil.ros.node import StopFlag, make_executor
 from dp_hil.ros.qos import CLOCK_QOS, PROFILES
 from dp_hil.ros.topics import BY_NAME, CLOCK, Topic, existing, message_class, readers
 
 ROLES = ("plant", "observer", "controller", "allocator")
-EXECUTORS = ("single", "events")
 PERIOD_NS = 10_000_000  # 100 Hz stamps (the chain does not wait for them)
 # the paper scenario's graph: ideal sensors with a velocity sensor, thrust from thrust/applied
 PARAMS: dict[str, dict[str, Any]] = {
@@ -47,14 +46,6 @@ def shape(role: str) -> tuple[list[Topic], list[Topic]]:
     published = [t for t in topics if t.publisher == role]
     read = [t for t in topics if role in readers(t, PARAMS)]
     return published, read
-
-
-def make_executor(kind: str) -> Executor:
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor()
-    return SingleThreadedExecutor()
 
 
 class BareNode:

@@ -1,19 +1,25 @@
 """`dp-hil run`: start the nodes as OS processes, bring them up through their lifecycle, run,
 stop, report.
 
-The launcher's own rclpy node (RunMonitor) publishes the setpoint, drives the lifecycle
+The launcher's own rclpy node (RunMonitor) publishes the setpoint and drives the lifecycle
 transitions (dp_hil.graph.lifecycle: configure all, activate the control side, the recorder,
-then the plant) and subscribes raw (no deserialization on the hot path) to the chain topics of
-the topic table to build the run's trajectory. The plant deactivates itself when the run is
-over. Which topics exist, who reads them and how many messages a run has: the topic table.
+then the plant); it follows the run on the nodes' /diagnostics. The run's trajectory comes from
+the bag when the run is recorded; the launcher subscribes (raw, no deserialization) to the chain
+topics itself only when nothing else keeps them: without recording, or with --on-disk-full
+continue (the live samples stand in for a bag closed early). A second lossless reader on every
+chain topic doubled the recorder's cost to every publisher (docs/performance.md). The plant
+deactivates itself when the run is over. Which topics exist, who reads them and how many
+messages a run has: the topic table.
 """
 
 from __future__ import annotations
 
+import bisect
 import ctypes
 import json
 import math
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -34,16 +40,28 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
+from dp_common.params import EXECUTORS
 from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.analysis.samples import trajectory_from_samples
-from dp_hil.bag.bagfile import metadata_counts
+from dp_hil.bag.bagfile import metadata_counts, read_bag
 from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, ManagedGraph
+from dp_hil.graph.link import LinkSpec
+from dp_hil.graph.netns import Side, SplitError, preexec_into, side_of, two_hosts
 from dp_hil.ros.conversions import eta_from_pose, pose_msg
-from dp_hil.ros.node import ERROR, OK, RT_PRIORITY_ENV, StopFlag, diagnostics_msg
+from dp_hil.ros.node import (
+    ERROR,
+    EXECUTOR_ENV,
+    OK,
+    RT_PRIORITY_ENV,
+    StopFlag,
+    diagnostics_msg,
+)
 from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.ros.topics import (
+    BY_NAME,
     DIAGNOSTICS,
     POSE,
+    SENSOR_PATH,
     SETPOINT,
     TRUTH_POSE,
     absolute,
@@ -54,6 +72,7 @@ from dp_hil.ros.topics import (
 from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import Scenario
 from dp_hil.sim.trajectory import Trajectory
+from dp_plant.plant_node import POSE_KEYS
 
 NODE_MODULES = {
     "plant": "dp_plant.plant_node",
@@ -76,6 +95,8 @@ STOP_TIMEOUT_S = 10.0
 # what the launcher does when a node process exits during the run (after bring-up)
 ON_NODE_EXIT = ("abort", "continue", "respawn")
 ON_DISK_FULL = ("stop", "continue")
+SENSOR_QOS = ("reliable", "best_effort")
+SPLITS = ("netns",)  # --split: the vessel and the control side on two hosts (dp_hil.graph.netns)
 RESPAWNABLE = ("observer", "controller", "allocator")  # the plant and the recorder: abort
 MAX_RESPAWNS = 3
 EXIT_BAD_PARAMETER = 2  # a node refused its parameters: a respawn would only refuse them again
@@ -108,12 +129,17 @@ class NodeProcess:
         return "\n".join(f"    {line}" for line in text[-lines:])
 
 
-def ros_environment(domain_id: int | None, rt_priority: int = 0) -> dict[str, str]:
+def ros_environment(
+    domain_id: int | None, rt_priority: int = 0, executor: str | None = None
+) -> dict[str, str]:
     """Environment for every process of a run: DDS on this machine, on the run's domain.
 
-    rt_priority > 0 asks the nodes for SCHED_FIFO at that priority (realtime mode).
+    rt_priority > 0 asks the nodes for SCHED_FIFO at that priority (realtime mode); executor:
+    the nodes' executor (dp_hil.ros.node.EXECUTORS; None: $DP_HIL_EXECUTOR or the default).
     """
     env = dict(os.environ)
+    if executor is not None:
+        env[EXECUTOR_ENV] = executor
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault(PROFILE_ENV, str(DISCOVERY_PROFILE))
     if domain_id is not None:
@@ -130,7 +156,10 @@ def start_node(
     env: dict[str, str],
     log_dir: Path,
     log_name: str | None = None,
+    netns: str | None = None,
 ) -> NodeProcess:
+    """The node's process (its own session; SIGTERM when the launcher dies); netns: in that
+    network namespace (--split netns)."""
     log_path = log_dir / f"{log_name or name}.log"
     log = log_path.open("w")
     cmd = [
@@ -151,9 +180,19 @@ def start_node(
         stderr=subprocess.STDOUT,
         env=env,
         start_new_session=True,
-        preexec_fn=_die_with_parent,
+        preexec_fn=_die_with_parent if netns is None else _in_netns(netns),
     )
     return NodeProcess(name, popen, log_path, log)
+
+
+def _in_netns(netns: str) -> Callable[[], None]:
+    move = preexec_into(netns)
+
+    def prepare() -> None:
+        _die_with_parent()
+        move()
+
+    return prepare
 
 
 def stop_nodes(procs: list[NodeProcess], timeout_s: float = STOP_TIMEOUT_S) -> dict[str, int]:
@@ -201,13 +240,20 @@ class NodeReport:
 
 
 class RunMonitor(Node):
-    """Setpoint publisher, lifecycle driver and raw recorder of the chain topics for one run."""
+    """Setpoint publisher, lifecycle driver and, if live, raw reader of the chain topics."""
 
     def __init__(
-        self, scn: Scenario, params: dict[str, dict[str, Any]], namespace: str, context: Context
+        self,
+        scn: Scenario,
+        params: dict[str, dict[str, Any]],
+        namespace: str,
+        context: Context,
+        live: bool = True,
     ) -> None:
         super().__init__("dp_hil_launcher", namespace=namespace, context=context)
-        self.chain = [t for t in existing(params) if t.chain]
+        self.dt = scn.dt
+        self.live = live
+        self.chain = [t for t in existing(params) if t.chain] if live else []
         self.raw: dict[str, list[bytes]] = {t.name: [] for t in self.chain}
         self._subs = [
             self.create_subscription(
@@ -228,14 +274,29 @@ class RunMonitor(Node):
     def event(self, level: str, message: str, **values: Any) -> None:
         """A fault ("error") or a recovery ("ok"): kept for the metrics and published on
         /diagnostics as dp_hil/launcher, so the bag has it."""
-        samples = len(self.raw[TRUTH_POSE]) if TRUTH_POSE in self.raw else 0
-        self.events.append({"level": level, "message": message, "sample": samples, **values})
+        self.events.append(
+            {
+                "level": level,
+                "message": message,
+                "sample": self.samples(),  # not live: resolved from the bag after the run
+                "wall_time_ns": time.time_ns(),
+                **values,
+            }
+        )
         code = ERROR if level == "error" else OK
         self._events_pub.publish(diagnostics_msg(self, code, "dp_hil/launcher", message, values))
 
-    def sim_time(self, dt: float) -> float:
+    def samples(self) -> int:
+        """Samples the plant has published as far as the launcher knows (live: seen; else the
+        plant's last report)."""
+        if self.live:
+            return len(self.raw.get(TRUTH_POSE, []))
+        step = self.plant.integer("step")
+        return 0 if step is None else step + 1
+
+    def sim_time(self) -> float:
         """The plant's time [s] as far as the launcher has seen it."""
-        return max(0, len(self.raw.get(TRUTH_POSE, [])) - 1) * dt
+        return max(0, self.samples() - 1) * self.dt
 
     def report(self, node: str) -> NodeReport:
         return self.reports.setdefault(node, NodeReport())
@@ -259,8 +320,12 @@ class RunMonitor(Node):
         ]
 
     def latest_pose(self) -> np.ndarray | None:
-        samples = self.raw[TRUTH_POSE]
-        return eta_from_pose(deserialize_message(samples[-1], PoseStamped)) if samples else None
+        """The vessel's latest true pose: the live sample, or the plant's last report."""
+        samples = self.raw.get(TRUTH_POSE, [])
+        if samples:
+            return eta_from_pose(deserialize_message(samples[-1], PoseStamped))
+        values = [self.plant.number(k) for k in POSE_KEYS]
+        return None if None in values else np.array(values, dtype=float)
 
 
 @dataclass
@@ -291,6 +356,10 @@ def run_graph(
     record: bool = True,
     on_node_exit: str = "respawn",
     on_disk_full: str = "stop",
+    executor: str | None = None,
+    split: str | None = None,
+    link: LinkSpec | None = None,
+    sensor_qos: str = "reliable",
 ) -> RunResult:
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
@@ -305,11 +374,115 @@ def run_graph(
     on_disk_full: when the recorder closes the bag early (the disk under it is full; the bag is
     valid up to then): stop the run (RunError naming the bag) or continue it unrecorded (the
     metrics from the live samples; metrics["graph"]["recording"] says what the bag lacks).
+    executor: the nodes' executor, "events" (default) or "single" (dp_hil.ros.node).
+    split: "netns" runs the vessel (plant) and the control side (everything else, the
+    launcher's own node too) in two network namespaces joined by a veth pair, DDS over UDP
+    across it (dp_hil.graph.netns; needs root); None: one host.
+    link: with split, the link's delay, jitter and loss (dp_hil.graph.link, in user space);
+    None: a plain veth pair. Counters in metrics["graph"]["split"]["link"].
+    sensor_qos: the sensor path's QoS (sensors/pose, sensors/twist): "reliable" (the table's)
+    or "best_effort" (volatile; a lost sample is not repeated, the observer goes on without it).
     """
+    if split is not None and split not in SPLITS:
+        raise ValueError(f"split must be one of {list(SPLITS)} or None, got {split!r}")
+    if executor is not None and executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {list(EXECUTORS)}, got {executor!r}")
     if on_node_exit not in ON_NODE_EXIT:
         raise ValueError(f"on_node_exit must be one of {list(ON_NODE_EXIT)}, got {on_node_exit!r}")
     if on_disk_full not in ON_DISK_FULL:
         raise ValueError(f"on_disk_full must be one of {list(ON_DISK_FULL)}, got {on_disk_full!r}")
+    if link is not None and split is None:
+        raise ValueError("a link setting needs split='netns' (--split netns)")
+    if sensor_qos not in SENSOR_QOS:
+        raise ValueError(f"sensor_qos must be one of {list(SENSOR_QOS)}, got {sensor_qos!r}")
+    args = dict(locals())
+    del args["split"], args["link"]
+    if split == "netns":
+        return _run_split(args, link)
+    return _run_graph(**args)
+
+
+def _run_split(args: dict[str, Any], link: LinkSpec | None) -> RunResult:
+    """The run with --split netns: the namespaces made here, the launcher itself in a child
+    process in the control namespace (Fast DDS reads its profile once per process: the child's
+    is the control side's, and this process keeps its own for later runs)."""
+    scn: Scenario = args["scn"]
+    out: Path = args["out_dir"] or default_out_dir(scn, args["mode"])
+    args["out_dir"] = out
+    progress = args.pop("progress")
+    try:
+        with two_hosts(out / "netns", link=link) as sides:
+            job, answer = out / "netns" / "job.pickle", out / "netns" / "result.pickle"
+            job.write_bytes(
+                pickle.dumps({**args, "sides": sides, "progress": progress is not None})
+            )
+            env = {
+                **os.environ,
+                PROFILE_ENV: str(sides["control"].profile),
+                "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
+            }
+            cmd = [sys.executable, "-m", "dp_hil.graph.launcher", str(job), str(answer)]
+            log_path = out / "logs" / "launcher.log"
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            # Ctrl-C reaches the child too: it stops the run, then this process goes on
+            with StopFlag(), log_path.open("w") as log:
+                child = subprocess.Popen(
+                    cmd,
+                    env=env,
+                    stdout=log,
+                    stderr=sys.stderr if progress is not None else log,
+                    preexec_fn=_in_netns(sides["control"].netns),
+                )
+                child.wait()
+            if not answer.exists():
+                raise RunError(
+                    f"the control side's launcher exited with code {child.returncode}; its log "
+                    f"{log_path}:\n{log_path.read_text(errors='replace')[-2000:]}"
+                )
+            outcome = pickle.loads(answer.read_bytes())
+    except SplitError as exc:
+        raise RunError(str(exc)) from exc
+    if isinstance(outcome, BaseException):
+        raise outcome
+    result: RunResult = outcome
+    counters = out / "netns" / "link.json"
+    if link is not None and counters.exists():  # written by the wire when it stopped
+        result.metrics["graph"]["split"]["link"] = json.loads(counters.read_text())
+        (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+    return result
+
+
+def _split_child(job: Path, answer: Path) -> int:
+    """In the control namespace: run the job, write the RunResult or the error."""
+    args = pickle.loads(job.read_bytes())
+    args["progress"] = sys.stderr if args["progress"] else None
+    try:
+        outcome: Any = _run_graph(**args)
+    except (RunError, ValueError) as exc:
+        outcome = exc
+    answer.write_bytes(pickle.dumps(outcome))
+    return 0
+
+
+def _run_graph(
+    scn: Scenario,
+    mode: str = "lockstep",
+    out_dir: Path | None = None,
+    domain_id: int | None = None,
+    namespace: str = "/cs2",
+    progress: TextIO | None = sys.stderr,
+    connect_timeout_s: float = 30.0,
+    stall_timeout_s: float = 20.0,
+    param_overrides: dict[str, dict[str, Any]] | None = None,
+    rt_priority: int = 0,
+    record: bool = True,
+    on_node_exit: str = "respawn",
+    on_disk_full: str = "stop",
+    executor: str | None = None,
+    sensor_qos: str = "reliable",
+    sides: dict[str, Side] | None = None,
+) -> RunResult:
+    """run_graph's run on one host, or (sides) on the control side of the split."""
     out = out_dir or default_out_dir(scn, mode)
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -317,6 +490,9 @@ def run_graph(
     ns = namespace if namespace.startswith("/") else "/" + namespace
     overrides = dict(param_overrides or {})
     recorder_overrides = overrides.pop("recorder", {})
+    if sensor_qos != "reliable":  # ROS's qos_overrides parameters of both ends (dp_hil.ros.node)
+        for node, end in (("plant", "publisher"), ("observer", "subscription")):
+            overrides[node] = {**sensor_qos_overrides(ns, end), **overrides.get(node, {})}
     params = scn.graph_parameters(mode, overrides)
     run_info = {"scenario": scn.name, "mode": mode, "namespace": ns, "parameters": params}
     need = expected_counts(scn.steps, params)
@@ -333,26 +509,42 @@ def run_graph(
         }
         names.insert(0, "recorder")  # configured first, so nothing is published before it listens
     params_file = out / "params.yaml"
-    params_file.write_text(params_yaml(params_file_data(node_params, ns, use_sim_time=lockstep)))
-    env = ros_environment(domain_id, rt_priority if not lockstep else 0)
+    params_file.write_text(params_yaml(params_file_data(node_params, ns, sample_clock=lockstep)))
+    env = ros_environment(domain_id, rt_priority if not lockstep else 0, executor)
     for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_ENV):  # the launcher's own node too
         os.environ[key] = env[key]
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
+    # the recorder is not in the loop: normal priority, so it never competes with it
+    # (a niceness of 10 for it made lockstep slower here: RTF 2.05-2.36 against 2.64-2.82)
+    recorder_env = {**env, RT_PRIORITY_ENV: "0"}
+
+    envs = {n: recorder_env if n == "recorder" else env for n in [*names, *RESPAWNABLE]}
+    if sides is not None:  # this process is in the control namespace already (_run_split)
+        for n in envs:
+            side = sides[side_of(n)]
+            envs[n] = {
+                **envs[n],
+                PROFILE_ENV: str(side.profile),
+                "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
+            }
+
+    def netns_of(name: str) -> str | None:
+        return None if sides is None else sides[side_of(name)].netns
 
     context = Context()
     rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     procs: dict[str, NodeProcess] = {}
     codes: dict[str, int] = {}
     monitor: RunMonitor | None = None
-    executor = SingleThreadedExecutor(context=context)
+    spinner = SingleThreadedExecutor(context=context)  # the launcher's own node
     try:
         with StopFlag() as stop:
-            monitor = RunMonitor(scn, params, ns, context)
-            executor.add_node(monitor)
-            # the recorder is not in the loop: normal priority, so it never competes with it
-            recorder_env = {**env, RT_PRIORITY_ENV: "0"}
+            # live samples only when no bag keeps them (or one closed early needs them)
+            live = not record or on_disk_full == "continue"
+            monitor = RunMonitor(scn, params, ns, context, live)
+            spinner.add_node(monitor)
             procs = {
-                n: start_node(n, ns, params_file, recorder_env if n == "recorder" else env, log_dir)
+                n: start_node(n, ns, params_file, envs[n], log_dir, netns=netns_of(n))
                 for n in names
             }
 
@@ -368,12 +560,13 @@ def run_graph(
                 if reason is None or bag_closed:
                     return
                 bag_closed.append(reason)
-                t = monitor.sim_time(scn.dt)
+                t = monitor.sim_time()
                 monitor.event("error", f"recorder: bag closed early at t = {t:.2f} s: {reason}")
                 if on_disk_full == "stop":
                     raise RunError(
-                        f"the bag was closed early at t = {t:.2f} s: {reason}. The run is stopped "
-                        f"(--on-disk-full stop); the bag {out / 'bag'} is valid up to then "
+                        f"the bag was closed early at t = {t:.2f} s: {reason}. The run is "
+                        f"stopped (--on-disk-full stop); the bag {out / 'bag'} is valid up to "
+                        "then "
                         "(`dp-hil analyze` reads it)"
                     )
                 print(
@@ -383,7 +576,7 @@ def run_graph(
                 )
 
             def spin() -> None:
-                executor.spin_once(timeout_sec=0.02)
+                spinner.spin_once(timeout_sec=0.02)
                 if stop.requested:
                     raise RunError("interrupted")
                 if record:
@@ -422,7 +615,13 @@ def run_graph(
                     name = pending.pop(0)
                     respawns[name] = respawns.get(name, 0) + 1
                     procs[name] = start_node(
-                        name, ns, params_file, env, log_dir, f"{name}.{respawns[name]}"
+                        name,
+                        ns,
+                        params_file,
+                        envs[name],
+                        log_dir,
+                        f"{name}.{respawns[name]}",
+                        netns_of(name),
                     )
                     until = time.monotonic() + connect_timeout_s
                     try:
@@ -469,10 +668,10 @@ def run_graph(
                 raise RunError(f"graph did not come up: {exc}{tail}") from exc
             running = True
             run_start = time.monotonic()
-            _wait_for_end(
+            run_end = _wait_for_end(
                 monitor, scn, need, spin, revive, progress, lockstep, run_start, stall_timeout_s
             )
-            run_wall = time.monotonic() - run_start
+            run_wall = run_end - run_start
             # the plant deactivates itself after its last step; then the control side goes to
             # its safe state too, and each node's deactivation publishes its final report
             try:
@@ -503,25 +702,49 @@ def run_graph(
         if procs:
             codes.update(stop_nodes(list(procs.values())))
         if monitor is not None:  # gone from the graph now, not when collected
-            executor.shutdown()
+            spinner.shutdown()
             monitor.destroy_node()  # type: ignore[no-untyped-call]
         rclpy.try_shutdown(context=context)
+    split_info: dict[str, Any] | None = None
+    if sides is not None:  # before the namespaces go: what crossed the link
+        split_info = {
+            side.name: {
+                "netns": side.netns,
+                "address": side.address,
+                "nodes": [n for n in names if side_of(n) == side.name],
+                **side.link_counters(),
+            }
+            for side in sides.values()
+        }
     failed_codes = {name: code for name, code in codes.items() if code != 0}
     if failed_codes:
         raise RunError(f"nodes did not exit cleanly: {failed_codes} (logs in {log_dir})")
     recording: dict[str, Any] = {"bag": str(out / "bag") if record else None}
-    if record:  # the bag holds at least what the launcher saw (like with like)
+    samples = monitor.raw
+    if record:
         in_bag = metadata_counts(out / "bag")
+        if monitor.live:  # the bag holds at least what the launcher saw (like with like)
+            least = {t: len(monitor.raw[t]) for t in need}
+        else:  # every sample the plant published; in lockstep every answer too
+            least = {t: c for t, c in need.items() if lockstep or BY_NAME[t].publisher == "plant"}
+        if sensor_qos == "best_effort":  # what a best-effort path lost is lost: said, not an error
+            recording["lost_best_effort"] = {
+                t: least.pop(t) - in_bag.get(absolute(t, ns), 0) for t in SENSOR_PATH if t in least
+            }
         short = {
-            t: f"{in_bag.get(absolute(t, ns), 0)}/{len(monitor.raw[t])}"
-            for t in need
-            if in_bag.get(absolute(t, ns), 0) < len(monitor.raw[t])
+            t: f"{in_bag.get(absolute(t, ns), 0)}/{c}"
+            for t, c in least.items()
+            if in_bag.get(absolute(t, ns), 0) < c
         }
         if bag_closed:  # on_disk_full continue: short by design, said so
             recording.update(closed_early=bag_closed[0], short=short)
         elif short:
             raise RunError(f"the bag {out / 'bag'} lacks messages: {short}")
-    traj = trajectory_from_samples(monitor.raw, scn.plant.config.thruster_names, scn.plant.config.B)
+        if not monitor.live:
+            samples, arrived = chain_samples(out / "bag", ns, need)
+            for event in monitor.events:  # the plant's samples received before the event
+                event["sample"] = bisect.bisect_right(arrived, event["wall_time_ns"])
+    traj = trajectory_from_samples(samples, scn.plant.config.thruster_names, scn.plant.config.B)
     metrics = compute_metrics(traj, scn.eta_d)
     sim_time = float(traj.t[-1])
     metrics["graph"] = {
@@ -536,15 +759,44 @@ def run_graph(
             k: monitor.plant.number(k)
             for k in ("latency_p50_ms", "latency_p99_ms", "latency_max_ms")
         },
-        "messages": {topic: len(samples) for topic, samples in monitor.raw.items()},
+        "messages": {topic: len(records) for topic, records in samples.items()},
         "omega_hat_max_abs": monitor.report("controller").number("omega_hat_max_abs"),
         "watchdog_events": monitor.plant.integer("watchdog_events"),
         "node_events": monitor.events,
         "recording": recording,
+        "split": split_info,
     }
     traj.save_npz(str(out / "trajectory.npz"))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return RunResult(traj, metrics, codes, metrics["graph"]["messages"], run_wall, out)
+
+
+def sensor_qos_overrides(namespace: str, end: str) -> dict[str, str]:
+    """qos_overrides parameters that make one end of the sensor path best effort, volatile."""
+    values = {}
+    for topic in SENSOR_PATH:
+        base = f"qos_overrides.{absolute(topic, namespace)}.{end}"
+        values[f"{base}.reliability"] = "best_effort"
+        values[f"{base}.durability"] = "volatile"
+    return values
+
+
+def chain_samples(
+    bag: Path, namespace: str, need: dict[str, int]
+) -> tuple[dict[str, list[bytes]], list[int]]:
+    """The raw CDR records of each chain topic in the bag, in the order recorded, and the
+    receive times [ns, sorted] of the plant's samples (truth/pose)."""
+    contents = read_bag(bag)
+    by_name = {absolute(t, namespace): t for t in need}
+    out: dict[str, list[bytes]] = {t: [] for t in need}
+    received = []
+    for m in contents.messages:
+        topic = by_name.get(m.topic)
+        if topic is not None:
+            out[topic].append(m.data)
+            if topic == TRUTH_POSE:
+                received.append(m.log_time)
+    return out, sorted(received)
 
 
 # after the plant's last sample, how long [s] the launcher waits for the rest of the chain
@@ -561,27 +813,41 @@ def _wait_for_end(
     lockstep: bool,
     run_start: float,
     stall_timeout_s: float,
-) -> None:
-    """Spin until every chain topic holds the whole run (states 0..N, controls 0..N-1), or,
-    once the plant has published its last sample, for END_GRACE_S more: in realtime a command
-    that missed its deadline never comes, and the run is complete without it."""
+) -> float:
+    """Spin until the run is complete; returns when (monotonic) the plant's last sample was
+    seen. Complete: live, every chain topic holds the whole run (states 0..N, controls
+    0..N-1); else the plant reports that its last sample was answered. In both cases at most
+    END_GRACE_S after the last sample: in realtime a command that missed its deadline never
+    comes, and the run is complete without it."""
     last_count, last_change, last_print = -1, time.monotonic(), 0.0
     plant_done_at: float | None = None
-    while any(len(monitor.raw[t]) < count for t, count in need.items()):
+
+    def complete() -> bool:
+        if monitor.live:
+            return all(len(monitor.raw[t]) >= count for t, count in need.items())
+        return monitor.plant.values.get("last_sample_answered") == "True"
+
+    while not complete():
         spin()
         revive()
         now = time.monotonic()
-        if TRUTH_POSE in need and len(monitor.raw[TRUTH_POSE]) >= need[TRUTH_POSE]:
+        if TRUTH_POSE in need and monitor.samples() >= need[TRUTH_POSE]:
             plant_done_at = now if plant_done_at is None else plant_done_at
             if now - plant_done_at > END_GRACE_S:
-                return
-        count = len(monitor.raw[POSE])
+                return plant_done_at
+        count = len(monitor.raw[POSE]) if monitor.live else monitor.samples()
         if count != last_count:
             last_count, last_change = count, now
         elif now - last_change > stall_timeout_s:
-            short = {
-                t: f"{len(monitor.raw[t])}/{c}" for t, c in need.items() if len(monitor.raw[t]) < c
-            }
+            short = (
+                {
+                    t: f"{len(monitor.raw[t])}/{c}"
+                    for t, c in need.items()
+                    if len(monitor.raw[t]) < c
+                }
+                if monitor.live
+                else {TRUTH_POSE: f"{monitor.samples()}/{need.get(TRUTH_POSE)}"}
+            )
             raise RunError(
                 f"run stalled for {stall_timeout_s:.0f} s at sample {count - 1}: {short}; "
                 f"plant says {monitor.plant.values or 'nothing'}"
@@ -599,3 +865,11 @@ def _wait_for_end(
                     file=progress,
                     flush=True,
                 )
+    return plant_done_at if plant_done_at is not None else time.monotonic()
+
+
+if __name__ == "__main__":  # the split run's control side (_run_split)
+    # through the module's own name, so that what it pickles is importable by the parent
+    from dp_hil.graph import launcher
+
+    raise SystemExit(launcher._split_child(Path(sys.argv[1]), Path(sys.argv[2])))

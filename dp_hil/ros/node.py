@@ -21,17 +21,37 @@ watchdog applies its safe action). This rclpy's message info has no publisher GI
 is per topic, not per message: while a stranger is there, nothing on that topic is trusted.
 Activation waits until every source is identified.
 
+Time: a node's time (its stamp window, its diagnostics' stamps) is its ROS clock: wall time, or
+/clock with use_sim_time. With sample_clock (what `dp-hil run --mode lockstep` sets instead of
+use_sim_time) it is the samples' own time: the plant's is the stamp of its sample in progress,
+a control-side node's the newest stamp it has accepted on a chain input. No node then reads
+/clock (the plant still publishes it, for the bag and for ROS tools): each /clock reader cost
+every step a delivery and a wake-up (docs/performance.md).
+
 Shutdown: rclpy's own signal handlers end busy nodes with tracebacks, so nodes install their
-own SIGINT/SIGTERM handlers that set a flag, and spin a SingleThreadedExecutor with spin_once
-(the multi-threaded one lost messages on this 2-core machine).
+own SIGINT/SIGTERM handlers that set a flag, and spin with spin_once.
+
+Executor ($DP_HIL_EXECUTOR, `dp-hil run --executor`): "events" (default), rclpy's
+experimental EventsExecutor, which dispatches from the middleware's callbacks instead of
+rebuilding a wait set each spin (docs/performance.md: the lockstep graph twice as fast, the
+same trajectory to 1e-9, no message lost); "single", the SingleThreadedExecutor. Never the
+multi-threaded one (it lost 26-58 % of messages on this 2-core machine). The pinned
+EventsExecutor cannot call a (msg, info) subscription callback ("SystemError: null argument to
+internal routine"), so no node uses one.
+Profiling ($DP_HIL_PROFILE_DIR): at exit the process writes <node>.usage.json there (CPU
+seconds and context switches since it began to spin); with $DP_HIL_CPROFILE=1 it also runs
+under cProfile and writes <node>.prof (`dp-hil bench --profile DIR`).
 """
 
 from __future__ import annotations
 
+import cProfile
 import gc
 import itertools
+import json
 import os
 import re
+import resource
 import signal
 import sys
 import time
@@ -43,20 +63,30 @@ from typing import Any, Generic, TypeVar
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.publisher import Publisher
+from rclpy.qos import QoSPolicyKind
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from dp_common.params import NodeContract
+from dp_common.params import EXECUTORS, NodeContract
 from dp_hil.ros.checks import header_problem, value_problem
 from dp_hil.ros.param_bridge import ParameterBridge
-from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES
-from dp_hil.ros.topics import BY_NAME, DIAGNOSTICS, NODES, message_class, publications
+from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES, copy_of
+from dp_hil.ros.topics import (
+    BY_NAME,
+    DIAGNOSTICS,
+    NODES,
+    SENSOR_PATH,
+    message_class,
+    publications,
+)
 
 T = TypeVar("T")
 
@@ -66,6 +96,15 @@ SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FA
 STALE_AFTER_S = 1.0
 EXIT_BAD_PARAMETER = 2
 RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"
+EXECUTOR_ENV = "DP_HIL_EXECUTOR"
+PROFILE_DIR_ENV = "DP_HIL_PROFILE_DIR"
+CPROFILE_ENV = "DP_HIL_CPROFILE"
+SAMPLE_CLOCK = "sample_clock"
+SAMPLE_CLOCK_DOC = (
+    "the node's time is the samples' (the plant: its sample in progress; else the newest "
+    "accepted chain input stamp) instead of its ROS clock, so it needs no /clock; "
+    "`dp-hil run --mode lockstep` sets it (use_sim_time must then be false)"
+)
 
 
 class _Source:
@@ -93,6 +132,18 @@ class DpNode(LifecycleNode, Generic[T]):
     def __init__(self, name: str, contract: NodeContract[T], **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.params = ParameterBridge(self, contract, self.on_settings)
+        self.declare_parameter(
+            SAMPLE_CLOCK,
+            False,
+            ParameterDescriptor(description=SAMPLE_CLOCK_DOC, read_only=True),
+        )
+        self.sample_clock = bool(self.get_parameter(SAMPLE_CLOCK).value)
+        if self.sample_clock and self.get_parameter("use_sim_time").value:
+            raise ValueError(
+                f"{name}: {SAMPLE_CLOCK} and use_sim_time exclude each other (the samples are "
+                "the clock, or /clock is)"
+            )
+        self._sample_ns: int | None = None  # sample_clock: the newest accepted input stamp
         unknown = sorted(
             n
             for n in self._parameter_overrides
@@ -130,7 +181,12 @@ class DpNode(LifecycleNode, Generic[T]):
         row = BY_NAME[topic]
         if readers is None:
             readers = dict((t.name, n) for t, n in self.table_publications()).get(topic, 0)
-        pub = self.create_publisher(message_class(row.type), topic, PROFILES[row.qos])
+        pub = self.create_publisher(
+            message_class(row.type),
+            topic,
+            copy_of(PROFILES[row.qos]),  # rclpy writes qos_overrides into the profile
+            qos_overriding_options=_overridable(topic),
+        )
         self._endpoints.append(pub)
         if readers > 0:
             self._links.append((f"{topic} (readers)", pub.get_subscription_count, readers))
@@ -155,22 +211,31 @@ class DpNode(LifecycleNode, Generic[T]):
             if source is not None and not self._trusted(source):
                 return
             window = float(getattr(self.settings, "input_stamp_window_s", 0.0))
-            window = window if stamp_window else 0.0
-            now = self.get_clock().now().nanoseconds if window > 0.0 else 0
-            reason = header_problem(msg, now, window)
+            now = self.now_ns() if window > 0.0 and stamp_window else None
+            reason = header_problem(msg, now or 0, window if now is not None else 0.0)
             if reason is not None:
                 self._reject(topic, reason)
                 return
             reason = value_problem(msg)
             if reason is None:
                 self._rejection_kinds.pop(topic, None)  # an episode of rejections is over
+                if self.sample_clock and row.chain:
+                    stamp = msg.header.stamp
+                    stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+                    self._sample_ns = max(self._sample_ns or 0, stamp_ns)
                 callback(msg)
                 return
             self._reject(topic, reason)
             if on_invalid is not None:
                 on_invalid(msg)
 
-        sub = self.create_subscription(message_class(row.type), topic, checked, PROFILES[row.qos])
+        sub = self.create_subscription(
+            message_class(row.type),
+            topic,
+            checked,
+            copy_of(PROFILES[row.qos]),
+            qos_overriding_options=_overridable(topic),
+        )
         self._endpoints.append(sub)
         source = _Source(row.publisher, sub) if row.publisher in NODES else None
         if source is not None:
@@ -179,6 +244,13 @@ class DpNode(LifecycleNode, Generic[T]):
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
         return sub
+
+    def now_ns(self) -> int | None:
+        """The node's time [ns]: its ROS clock, or with sample_clock the newest sample stamp it
+        has accepted (None before the first: no stamp window yet)."""
+        if self.sample_clock:
+            return self._sample_ns
+        return int(self.get_clock().now().nanoseconds)
 
     def deliver(self, topic: str, msg: Any) -> None:
         """Hand a message taken from the subscription by hand through the same checks."""
@@ -393,20 +465,36 @@ class DpNode(LifecycleNode, Generic[T]):
     def publish_diagnostics(self) -> None:
         level, message, values = self.status()
         self._diag_pub.publish(
-            diagnostics_msg(self, level, f"dp_hil/{self.get_name()}", message, values)
+            diagnostics_msg(
+                self, level, f"dp_hil/{self.get_name()}", message, values, self.now_ns()
+            )
         )
 
-    def drain(self, executor: SingleThreadedExecutor) -> None:
+    def drain(self, executor: Executor) -> None:
         """After a stop request, before finish(): take what is still queued (the recorder)."""
 
     def finish(self) -> None:
         """Last words before the node is destroyed (e.g. a summary in the log)."""
 
 
+def _overridable(topic: str) -> QoSOverridingOptions | None:
+    """The sensor path's QoS can be set per run (ROS's own qos_overrides.<topic>.publisher|
+    subscription.reliability|durability parameters; `dp-hil run --sensor-qos best_effort`)."""
+    if topic not in SENSOR_PATH:
+        return None
+    return QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY])
+
+
 def diagnostics_msg(
-    node: Any, level: Any, name: str, message: str, values: dict[str, Any]
+    node: Any,
+    level: Any,
+    name: str,
+    message: str,
+    values: dict[str, Any],
+    stamp_ns: int | None = None,
 ) -> DiagnosticArray:
-    """One status of `node` (its namespace the hardware id), stamped by its clock."""
+    """One status of `node` (its namespace the hardware id), stamped stamp_ns (default: the
+    node's clock)."""
     status = DiagnosticStatus(
         level=level,
         name=name,
@@ -415,7 +503,10 @@ def diagnostics_msg(
         values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
     )
     msg = DiagnosticArray(status=[status])
-    msg.header.stamp = node.get_clock().now().to_msg()
+    if stamp_ns is None:
+        msg.header.stamp = node.get_clock().now().to_msg()
+    else:
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
     return msg
 
 
@@ -482,6 +573,18 @@ def params_file_problem(args: Sequence[str]) -> str:
     return ""
 
 
+def make_executor(kind: str | None = None, context: Any = None) -> Executor:
+    """The executor named by kind (default: $DP_HIL_EXECUTOR, else "events")."""
+    kind = kind or os.environ.get(EXECUTOR_ENV) or EXECUTORS[0]
+    if kind not in EXECUTORS:
+        raise ValueError(f"executor must be one of {list(EXECUTORS)}, got {kind!r}")
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
 def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
     # before rclpy.init: the middleware's threads (receive, event, asynchronous publishing)
@@ -509,13 +612,39 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     gc.freeze()
     if rt_note:
         node.log.info(rt_note)
-    executor = SingleThreadedExecutor()
+    try:
+        executor = make_executor()
+    except ValueError as exc:
+        print(f"[dp_hil] invalid ${EXECUTOR_ENV}: {exc}", file=sys.stderr, flush=True)
+        node.destroy_node()  # type: ignore[no-untyped-call]
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETER
     executor.add_node(node)
+    profile_dir = os.environ.get(PROFILE_DIR_ENV, "")
+    profiler = cProfile.Profile() if profile_dir and os.environ.get(CPROFILE_ENV) else None
+    before = resource.getrusage(resource.RUSAGE_SELF)  # start-up excluded from the figures
+    if profiler is not None:
+        profiler.enable()
     try:
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         node.drain(executor)
     finally:
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(str(Path(profile_dir) / f"{node.get_name()}.prof"))
+        if profile_dir:
+            usage = resource.getrusage(resource.RUSAGE_SELF)
+            (Path(profile_dir) / f"{node.get_name()}.usage.json").write_text(
+                json.dumps(
+                    {
+                        "cpu_user_s": usage.ru_utime - before.ru_utime,
+                        "cpu_system_s": usage.ru_stime - before.ru_stime,
+                        "voluntary_switches": usage.ru_nvcsw - before.ru_nvcsw,
+                        "involuntary_switches": usage.ru_nivcsw - before.ru_nivcsw,
+                    }
+                )
+            )
         node.finish()  # also after an exception: the recorder must close its bag
         executor.remove_node(node)
         node.destroy_node()  # type: ignore[no-untyped-call]

@@ -43,3 +43,19 @@ PROFILES = {
     "clock": CLOCK_QOS,
     "diagnostics": DIAGNOSTICS_QOS,
 }
+
+
+def copy_of(profile: QoSProfile) -> QoSProfile:
+    """A new profile equal to profile (rclpy writes qos_overrides into the one it is given;
+    QoSProfile does not deepcopy)."""
+    return QoSProfile(
+        history=profile.history,
+        depth=profile.depth,
+        reliability=profile.reliability,
+        durability=profile.durability,
+        lifespan=profile.lifespan,
+        deadline=profile.deadline,
+        liveliness=profile.liveliness,
+        liveliness_lease_duration=profile.liveliness_lease_duration,
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
+    )

@@ -193,6 +193,9 @@ def _check_truth_readers() -> None:
 
 _check_truth_readers()
 CHAIN_TOPICS = tuple(t.name for t in TOPICS if t.chain)
+# what the vessel's sensors send the control computer: its QoS may be set per run (reliable, the
+# table's, or best effort: a lost sample is not repeated)
+SENSOR_PATH = (SENSOR_POSE, SENSOR_TWIST)
 
 
 def holds(condition: Condition | None, params: Mapping[str, Mapping[str, Any]]) -> bool | None:

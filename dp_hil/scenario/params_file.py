@@ -19,11 +19,19 @@ def params_yaml(data: dict[str, Any]) -> str:
 
 
 def params_file_data(
-    params_by_node: dict[str, dict[str, Any]], namespace: str = "/**", use_sim_time: bool = False
+    params_by_node: dict[str, dict[str, Any]],
+    namespace: str = "/**",
+    use_sim_time: bool = False,
+    sample_clock: bool = False,
 ) -> dict[str, Any]:
-    """`--params-file` content: one `<namespace>/<node>: ros__parameters:` section per node."""
+    """`--params-file` content: one `<namespace>/<node>: ros__parameters:` section per node.
+    sample_clock: the nodes take their time from the samples, not from /clock
+    (dp_hil.ros.node; excludes use_sim_time)."""
+    if use_sim_time and sample_clock:
+        raise ValueError("use_sim_time and sample_clock exclude each other")
     ns = namespace.rstrip("/")
+    clock = {"sample_clock": True} if sample_clock else {}
     return {
-        f"{ns}/{node}": {"ros__parameters": {**values, "use_sim_time": use_sim_time}}
+        f"{ns}/{node}": {"ros__parameters": {**values, "use_sim_time": use_sim_time, **clock}}
         for node, values in params_by_node.items()
     }
