@@ -564,8 +564,25 @@ def cmd_keystore(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_DOMAIN_ID = 232  # the largest id whose Fast DDS ports (7400 + 250 id + ...) fit in 16 bits
+
+
+def domain_id(text: str) -> int:
+    """A --domain-id: an integer 0..MAX_DOMAIN_ID."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise argparse.ArgumentTypeError(
+            f"ROS domain ids are 0-{MAX_DOMAIN_ID} (Fast DDS's ports), got {value}"
+        )
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dp-hil", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     p_sim = sub.add_parser("simulate", help="run a scenario in one process (no ROS)")
     _timing_args(p_sim)
@@ -582,9 +599,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_run.add_argument(
         "--domain-id",
-        type=int,
+        type=domain_id,
         default=None,
-        help="ROS_DOMAIN_ID for all processes (default: the environment's)",
+        help="ROS_DOMAIN_ID for all processes, 0-232 (default: the environment's)",
     )
     p_run.add_argument("--namespace", default="/cs2", help="vessel namespace (default /cs2)")
     p_run.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -673,7 +690,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_rep.add_argument("--rate", type=float, default=1.0, help="time scale (2 = twice as fast)")
     p_rep.add_argument("--topics", nargs="+", default=[], help="only these topics")
     p_rep.add_argument("--clock", action="store_true", help="publish /clock from the bag time")
-    p_rep.add_argument("--domain-id", type=int, default=None)
+    p_rep.add_argument("--domain-id", type=domain_id, default=None)
     p_rep.add_argument(
         "--wait-subscribers",
         type=int,
@@ -689,7 +706,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_var.add_argument("scenario")
     p_var.add_argument("--graph", action="store_true", help="through the node graph (lockstep)")
     p_var.add_argument("--duration", type=float, default=None)
-    p_var.add_argument("--domain-id", type=int, default=None)
+    p_var.add_argument("--domain-id", type=domain_id, default=None)
     p_var.add_argument("--out", type=Path, default=None)
     p_var.set_defaults(func=cmd_variants)
     p_camp = sub.add_parser(
@@ -710,7 +727,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=16,
         help="cells of a group (alike but the seed) per ensemble task (default 16; 1: one by one)",
     )
-    p_camp.add_argument("--domain-id", type=int, default=None)
+    p_camp.add_argument("--domain-id", type=domain_id, default=None)
     p_camp.add_argument(
         "--connect-timeout", type=float, default=10.0, help="to reach --scheduler [s]"
     )
@@ -748,7 +765,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_base.add_argument("--rate-hz", type=float, default=None, help="override rate_hz [Hz]")
     p_base.add_argument("--duration", type=float, default=None)
-    p_base.add_argument("--domain-id", type=int, default=None)
+    p_base.add_argument("--domain-id", type=domain_id, default=None)
     p_base.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority (realtime)")
     p_base.add_argument("--out", type=Path, default=None)
     p_base.set_defaults(func=cmd_baselines)
@@ -778,7 +795,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_bench.add_argument("--quick", action="store_true", help="500 steps, 5 s realtime runs")
     p_bench.add_argument("--json", action="store_true", help="print JSON instead of the table")
     p_bench.add_argument("--out", type=Path, default=None, help="write bench.md and bench.json")
-    p_bench.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID")
+    p_bench.add_argument("--domain-id", type=domain_id, default=None, help="ROS_DOMAIN_ID")
     p_bench.add_argument(
         "--rt-priority", type=int, default=10, help="realtime runs: SCHED_FIFO as `run` (0: off)"
     )
@@ -820,6 +837,15 @@ def build_parser() -> argparse.ArgumentParser:
     p_par.add_argument("--out", type=Path, default=None, help="file to write (default stdout)")
     p_par.set_defaults(func=cmd_params)
     return parser
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("dp_hil")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        return "(not installed)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

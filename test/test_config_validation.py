@@ -87,3 +87,21 @@ def test_paper_configuration_is_valid() -> None:
 def test_observer_alone_may_use_a_gain_below_the_closed_loop_bound() -> None:
     cfg = ObserverConfig(K0=np.diag([0.8, 0.8, 0.8]), closed_loop_bound=False)
     assert cfg.K0[0, 0] == 0.8
+
+
+def test_the_cli_names_a_bad_domain_id_and_has_a_version(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from dp_hil.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", "config/scenarios/paper.yaml", "--domain-id", "300"])
+    assert exit_.value.code == 2
+    assert "ROS domain ids are 0-232 (Fast DDS's ports), got 300" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(["bench", "--domain-id", "x"])
+    assert "'x' is not an integer" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out.startswith("dp-hil ")

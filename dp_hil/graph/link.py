@@ -26,13 +26,13 @@ import selectors
 import signal
 import struct
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 _TUNSETIFF = 0x400454CA
 _IFF_TUN, _IFF_NO_PI = 0x0001, 0x1000
-_CLONE_NEWNET = 0x40000000
 MTU = 65535
 
 
@@ -80,21 +80,22 @@ class LinkSpec:
 
 
 def _attach(netns: str, device: str) -> int:
-    """An fd on the TUN device `device` of namespace netns (made by `ip tuntap add`)."""
-    import ctypes
+    """An fd on the TUN device `device` of namespace netns (made by `ip tuntap add`); the fd
+    stays bound to it when this thread goes back."""
+    from dp_hil.graph.netns import join
 
-    libc = ctypes.CDLL("libc.so.6", use_errno=True)
-    home = os.open("/proc/thread-self/ns/net", os.O_RDONLY)
-    target = os.open(f"/run/netns/{netns}", os.O_RDONLY)
+    home = f"/proc/self/task/{threading.get_native_id()}/ns/net"
+    back = os.open(home, os.O_RDONLY)  # kept open: the path names this thread's current one
     try:
-        if libc.setns(target, _CLONE_NEWNET) != 0:
-            raise OSError(ctypes.get_errno(), f"setns into {netns}")
-        fd = os.open("/dev/net/tun", os.O_RDWR | os.O_NONBLOCK)
-        fcntl.ioctl(fd, _TUNSETIFF, struct.pack("16sH", device.encode(), _IFF_TUN | _IFF_NO_PI))
+        join(f"/run/netns/{netns}")
+        try:
+            fd = os.open("/dev/net/tun", os.O_RDWR | os.O_NONBLOCK)
+            flags = _IFF_TUN | _IFF_NO_PI
+            fcntl.ioctl(fd, _TUNSETIFF, struct.pack("16sH", device.encode(), flags))
+        finally:
+            join(f"/proc/self/fd/{back}")
     finally:
-        libc.setns(home, _CLONE_NEWNET)
-        os.close(target)
-        os.close(home)
+        os.close(back)
     return fd
 
 

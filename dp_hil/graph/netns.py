@@ -25,7 +25,6 @@ import os
 import shutil
 import subprocess
 import sys
-import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -231,35 +230,26 @@ def side_of(node: str) -> str:
     return "vessel" if node in VESSEL_NODES else "control"
 
 
-def enter(netns: str) -> Callable[[], None]:
-    """Move the calling thread into netns; returns the function that moves it back. Threads
-    and processes started after the move are in netns too (so is DDS started after it)."""
+def join(path: str) -> None:
+    """Move the calling thread into the network namespace at path (/run/netns/NAME, or a
+    /proc/.../ns/net to go back); threads and processes it starts afterwards are in it too."""
     libc = ctypes.CDLL("libc.so.6", use_errno=True)
-    home = os.open(f"/proc/self/task/{threading.get_native_id()}/ns/net", os.O_RDONLY)
-    target = os.open(f"/run/netns/{netns}", os.O_RDONLY)
+    fd = os.open(path, os.O_RDONLY)
     try:
-        if libc.setns(target, _CLONE_NEWNET) != 0:
-            raise SplitError(f"setns into {netns}: {os.strerror(ctypes.get_errno())}")
+        if libc.setns(fd, _CLONE_NEWNET) != 0:
+            errno = ctypes.get_errno()
+            raise OSError(errno, f"setns into {path}: {os.strerror(errno)}")
     finally:
-        os.close(target)
-
-    def back() -> None:
-        try:
-            libc.setns(home, _CLONE_NEWNET)
-        finally:
-            os.close(home)
-
-    return back
+        os.close(fd)
 
 
 def preexec_into(netns: str) -> Callable[[], None]:
     """A Popen preexec_fn that moves the child into netns before it runs."""
 
     def move() -> None:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        fd = os.open(f"/run/netns/{netns}", os.O_RDONLY)
-        if libc.setns(fd, _CLONE_NEWNET) != 0:
+        try:
+            join(f"/run/netns/{netns}")
+        except OSError:
             os._exit(70)
-        os.close(fd)
 
     return move
