@@ -49,10 +49,13 @@ def _gone(pid: int) -> bool:
 def test_lockstep_graph_reproduces_the_in_process_loop_and_is_deterministic(
     tmp_path: Path, domain_id: int
 ) -> None:
+    """With each executor the nodes can spin (events, the default; single)."""
+    from dp_common.params import EXECUTORS
+
     scn = load_scenario(PAPER).with_timing(duration_s=3.0)
     runs = [
-        run_graph(scn, "lockstep", tmp_path / f"run{i}", domain_id, f"/lock{i}", progress=None)
-        for i in range(2)
+        run_graph(scn, "lockstep", tmp_path / kind, domain_id, f"/lock_{kind}", None, executor=kind)
+        for kind in EXECUTORS
     ]
     ref = simulate(scn)
     for run in runs:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -109,6 +110,16 @@ def test_analysis_writes_the_papers_figures_and_a_report(
         assert f"figures/{name}" in text
     assert "gains.K0" in text and "final_position_error_m" in text
     assert set(metrics["observer_reestimate"]) == {"2"}
+    # figures to meaningful digits: no float artefacts like 22.040000000000003
+    assert not re.search(r"\d\.\d*0000000\d", text), text
+
+
+def test_report_numbers_are_rounded_to_six_significant_digits() -> None:
+    from dp_hil.analysis.report import readable
+
+    assert readable(22.040000000000003) == 22.04
+    assert readable({"a": [0.1 + 0.2, 3], "b": "x"}) == {"a": [0.3, 3], "b": "x"}
+    assert readable(1.234567891e-12) == 1.23457e-12
 
 
 def test_offline_observer_with_the_recorded_gain_reproduces_the_recorded_estimate(

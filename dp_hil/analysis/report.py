@@ -13,9 +13,22 @@ from dp_hil.analysis.figures import FIGURES, all_figures, disturbance
 from dp_hil.analysis.runs import RecordedRun, estimate_metrics, load_run, reestimate
 
 
+def readable(value: Any) -> Any:
+    """value with every float to 6 significant digits (22.040000000000003 -> 22.04)."""
+    if isinstance(value, float):
+        return float(f"{value:.6g}")
+    if isinstance(value, dict):
+        return {k: readable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [readable(v) for v in value]
+    return value
+
+
 def _table(rows: Sequence[tuple[str, Any]]) -> list[str]:
     out = ["| key | value |", "|---|---|"]
-    out += [f"| `{k}` | {json.dumps(v) if not isinstance(v, str) else v} |" for k, v in rows]
+    out += [
+        f"| `{k}` | {json.dumps(readable(v)) if not isinstance(v, str) else v} |" for k, v in rows
+    ]
     return out
 
 

@@ -288,7 +288,9 @@ def link_table_runs(
     rt_priority: int = 10,
 ) -> list[dict[str, Any]]:
     """Realtime runs across the two namespaces (--split netns), recording, per link setting and
-    sensor-path QoS: loop latency, deadline misses, final and RMS position error, link counters."""
+    sensor-path QoS: loop latency, deadline misses, final and RMS position error, link counters.
+    The wire keeps each direction's order, so a sample's burst of datagrams leaves behind its
+    slowest draw (a crossing costs more than its set delay), and it is one Python process."""
     from dp_hil.graph.link import LinkSpec
 
     case = scn.with_timing(duration_s, rate_hz)
@@ -329,6 +331,7 @@ def link_table_runs(
             position_rms_m=run.metrics["position_rms_m"],
             dropped=sum(v for k, v in counters.items() if k.endswith("_dropped")),
             packets=sum(v for k, v in counters.items() if k.endswith("_sent")),
+            emulated=bool(counters),
         )
         rows.append(row)
     return rows
@@ -347,6 +350,7 @@ def link_table(rows: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['link']} | {r['sensor_qos']} | {r['latency_p50_ms']} / {r['latency_p99_ms']} "
             f"| {r['deadline_misses']} / {r['periods']} | {r['final_position_error_m']:.4f} | "
-            f"{r['position_rms_m']:.4f} | {r['dropped']} / {r['packets']} |"
+            f"{r['position_rms_m']:.4f} | "
+            + (f"{r['dropped']} / {r['packets']} |" if r.get("emulated") else "- (no wire) |")
         )
     return "\n".join(lines)
