@@ -346,7 +346,11 @@ def live_graph(tmp_path_factory: pytest.TempPathFactory, domain_id: int) -> Iter
             stranger.create_subscription(
                 PoseStamped, f"{GRAPH_NS}/truth/pose", samples.append, CHAIN_QOS
             )
-            assert spin_until(executor, lambda: len(samples) > 60, 60.0), "no graph"
+            if not spin_until(executor, lambda: len(samples) > 60, 60.0):
+                os.killpg(run.pid, signal.SIGINT)
+                out, err = run.communicate(timeout=30)
+                pytest.fail(f"no graph after 60 s ({len(samples)} samples); dp-hil run said:\n"
+                            f"{out[-1500:]}\n{err[-3000:]}")  # fmt: skip
             pubs = [
                 (stranger.create_publisher(kind, f"{GRAPH_NS}/{topic}", CHAIN_QOS), make)
                 for topic, kind, make in CHAIN_INPUTS
