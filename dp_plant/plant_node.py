@@ -10,7 +10,9 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
 - realtime: a steady-clock timer ticks every period; the command for k must arrive before tick
   k+1, else it is a deadline miss and the previous command is held (zero-order hold). The
   schedule starts when the command for the sample in progress arrives: that first round trip
-  carries DDS matching and first-call costs and says nothing about the loop's timing.
+  carries DDS matching and first-call costs and says nothing about the loop's timing. If it
+  has not come after FIRST_COMMAND_WAIT_S (its sample lost on a best-effort sensor path), the
+  schedule starts without it.
   A stall of the plant process (ticks the timer skipped) is caught up at the next tick: the
   missed periods are integrated with the watchdog's thrust, so the stamps stay on wall time.
   Watchdog: from the command_timeout_periods-th period in a row without a valid command the
@@ -73,12 +75,10 @@ from dp_plant.sensors import measure
 
 # Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
 STATS_WINDOW = 10_000
-MAX_CATCH_UP_S = 10.0
-POSE_KEYS = (
-    "north_m",
-    "east_m",
-    "yaw_rad",
-)  # the true pose in /diagnostics  # a longer stall of the plant moves its schedule instead
+MAX_CATCH_UP_S = 10.0  # a longer stall of the plant moves its schedule instead
+POSE_KEYS = ("north_m", "east_m", "yaw_rad")  # the true pose in /diagnostics
+# realtime: how long the first sample waits for its command before the schedule starts anyway
+FIRST_COMMAND_WAIT_S = 2.0
 
 
 class PlantNode(DpNode[PlantSettings]):
@@ -382,13 +382,30 @@ class PlantNode(DpNode[PlantSettings]):
             self.publish_diagnostics()  # the launcher follows the run on /diagnostics
 
     def _supervise(self) -> None:
-        """Deactivate once finished; report a lockstep command that does not come."""
+        """Deactivate once finished; report a lockstep command that does not come; in realtime,
+        start the schedule without the first command if it does not come (the sample it
+        answers may have been lost on a best-effort sensor path: the world does not wait)."""
         if self._finished and self.active:
             self.trigger_deactivate()  # type: ignore[no-untyped-call]
             return
         if not self._started or not self.active:
             return
         waited = time.monotonic() - self._published_at.get(self._k, time.monotonic())
+        if (
+            not self._lockstep
+            and self._tick_timer is None
+            and self._command is None
+            and not self._stopping
+            and waited > FIRST_COMMAND_WAIT_S
+        ):
+            self.log.warning(
+                f"no {THRUST_COMMAND} for the first sample k={self._k} after "
+                f"{FIRST_COMMAND_WAIT_S:g} s (lost on the way?): the schedule starts without it"
+            )
+            self._schedule_start = time.monotonic()
+            self._schedule_k0 = self._k
+            self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
+            return
         if (
             self._lockstep
             and not self._finished

@@ -357,6 +357,42 @@ def test_realtime_plant_watchdog_zeroes_the_thrusters_without_commands_and_resum
     node.destroy_node()
 
 
+def test_a_realtime_plant_whose_first_sample_is_never_answered_starts_without_it(ros) -> None:
+    """The sample 0 lost (a best-effort sensor path): after FIRST_COMMAND_WAIT_S the schedule
+    starts anyway, period 0 without a command (held zero), and later commands are applied."""
+    from dp_plant.plant_node import FIRST_COMMAND_WAIT_S
+
+    ctx, executor = ros
+    node = PlantNode(
+        context=ctx,
+        namespace="/t_first",
+        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_first")
+    applied = probe.listen(WrenchStamped, "thrust/applied")
+    command = probe.commander()
+    names, u = ["stern_port", "stern_starboard", "bow"], [1.0, 1.0, 0.5]
+    first: list[int] = []
+
+    def answer(msg: PoseWithCovarianceStamped) -> None:
+        first.append(first[0] if first else stamp_ns(msg))
+        if stamp_ns(msg) != first[0]:  # every sample but the first
+            command.publish(joint_state_msg(names, u, stamp_ns(msg)))
+
+    probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
+    bring_up(executor, node)
+    started = time.monotonic()
+    assert spin_until(executor, lambda: len(applied) >= 10, timeout_s=FIRST_COMMAND_WAIT_S + 5.0)
+    assert time.monotonic() - started >= FIRST_COMMAND_WAIT_S - 0.5  # it waited first
+    by_k = {(stamp_ns(m) - first[0]) // 50_000_000: tau_from_wrench(m) for m in applied}
+    np.testing.assert_array_equal(by_k[0], np.zeros(3))  # no command: the held zero
+    np.testing.assert_allclose(by_k[5], PlantConfig().B @ np.array(u))  # then the loop runs
+    _, _, values = node.health()
+    assert values["deadline_misses"] >= 1
+    node.destroy_node()
+
+
 def test_controller_restarts_its_fuzzy_weights_after_an_input_gap(ros) -> None:
     from dp_control.controller import ControllerState, controller_step, restarted
 
