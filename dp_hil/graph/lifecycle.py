@@ -36,7 +36,16 @@ TRANSITIONS = {
 }
 INACTIVE = State.PRIMARY_STATE_INACTIVE
 UNCONFIGURED = State.PRIMARY_STATE_UNCONFIGURED
+# the state each transition ends in (to tell a lost answer from a transition not made)
+TARGETS = {
+    "configure": INACTIVE,
+    "activate": State.PRIMARY_STATE_ACTIVE,
+    "deactivate": INACTIVE,
+    "cleanup": UNCONFIGURED,
+    "shutdown": State.PRIMARY_STATE_FINALIZED,
+}
 RETRY_S = 0.1
+ANSWER_S = 2.0  # a lifecycle answer later than this was lost: look at the state, or ask again
 WATCH_PERIOD_S = 1.0  # lifecycle_manager: how often it looks for restarted nodes
 # the order of activation: the control side first, the recorder, the plant (the clock) last
 ACTIVATION_ORDER = ("observer", "controller", "allocator", "recorder", "plant")
@@ -98,10 +107,31 @@ class ManagedGraph:
         )
         return [n for n in (*self.names, self._node.get_name()) if counts[n] > 1]
 
-    def _call(self, client: Any, request: Any, what: str, deadline: float) -> Any:
-        future = client.call_async(request)
-        self._wait(f"{what}: no answer", future.done, deadline)
-        return future.result()
+    def _call(
+        self,
+        client: Any,
+        request: Any,
+        what: str,
+        deadline: float,
+        lost: Callable[[], Any] | None = None,
+    ) -> Any:
+        """The answer to request. One that does not come within ANSWER_S was lost (rmw drops a
+        response when the client's reader is not matched yet: "failed to send response
+        (timeout)", seen with a starved process at start-up): then lost() tells the answer it
+        must have been, or None to ask again (without lost: ask again)."""
+        while True:
+            future = client.call_async(request)
+            until = min(deadline, time.monotonic() + ANSWER_S)
+            while not future.done() and time.monotonic() < until:
+                self._spin()
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+            if time.monotonic() > deadline:
+                raise LifecycleError(f"{what}: no answer")
+            answer = lost() if lost is not None else None
+            if answer is not None:
+                return answer
 
     def wait_fresh(self, name: str, deadline: float) -> None:
         """Until a (re)started node answers get_state as unconfigured: right after a node died
@@ -122,7 +152,15 @@ class ManagedGraph:
     def transition(self, name: str, transition: str, deadline: float) -> bool:
         request = ChangeState.Request()
         request.transition.id = TRANSITIONS[transition]
-        response = self._call(self._change[name], request, f"{name} {transition}", deadline)
+
+        def lost() -> Any:
+            """The node's state says whether the transition happened (its answer was lost):
+            the target state is success; anything else, ask again."""
+            done = self.state(name, deadline) == TARGETS[transition]
+            return ChangeState.Response(success=True) if done else None
+
+        what = f"{name} {transition}"
+        response = self._call(self._change[name], request, what, deadline, lost)
         return bool(response.success)
 
     def transition_until(self, name: str, transition: str, deadline: float) -> None:

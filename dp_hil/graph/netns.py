@@ -209,6 +209,8 @@ def two_hosts(
                 wire.wait()
         for ns in made:  # the veth pair (or the TUN devices) go with them
             subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+        if link is None:  # a veth pair left in this namespace by a failure half-way
+            subprocess.run(["ip", "link", "del", veth["vessel"]], capture_output=True)
 
 
 def _start_wire(

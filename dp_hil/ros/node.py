@@ -33,7 +33,7 @@ own SIGINT/SIGTERM handlers that set a flag, and spin with spin_once.
 
 Executor ($DP_HIL_EXECUTOR, `dp-hil run --executor`): "events" (default), rclpy's
 experimental EventsExecutor, which dispatches from the middleware's callbacks instead of
-rebuilding a wait set each spin (docs/performance.md: the lockstep graph twice as fast, the
+rebuilding a wait set each spin (docs/performance.md: lockstep 1.6 times as fast alone, the
 same trajectory to 1e-9, no message lost); "single", the SingleThreadedExecutor. Never the
 multi-threaded one (it lost 26-58 % of messages on this 2-core machine). The pinned
 EventsExecutor cannot call a (msg, info) subscription callback ("SystemError: null argument to
