@@ -6,6 +6,7 @@ Set here, before any test imports rclpy or starts a process, so children inherit
 import os
 import random
 import subprocess
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,10 @@ os.environ.setdefault(
 # Fast DDS's port mapping keeps domains below 233.
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(20, 230)))
 DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])
+# Every process this run starts inherits this mark; the clean-up below stops only those, never
+# a developer's own dp_hil nodes that happen to be on the same domain.
+RUN_MARK = f"DP_HIL_TEST_RUN={os.getpid()}-{time.time_ns()}"
+os.environ[RUN_MARK.split("=")[0]] = RUN_MARK.split("=")[1]
 
 
 @pytest.fixture(scope="session")
@@ -40,7 +45,8 @@ NODE_PATTERN = (
 
 @pytest.fixture(scope="session", autouse=True)
 def no_node_survives():
-    """After the whole run, no node process of this test run may be left (they die too)."""
+    """After the whole run, no node process of this test run (its RUN_MARK) may be left (they
+    are stopped too); other dp_hil processes on the machine are left alone."""
     import subprocess
 
     yield
@@ -51,7 +57,7 @@ def no_node_survives():
             env = open(f"/proc/{pid}/environ", "rb").read().split(b"\0")
         except OSError:
             continue
-        if f"ROS_DOMAIN_ID={DOMAIN_ID}".encode() in env:
+        if RUN_MARK.encode() in env:
             mine.append(int(pid))
     for pid in mine:
         os.kill(pid, 9)
