@@ -60,6 +60,7 @@ from dp_hil.ros.node import ERROR, OK, WARN, DpNode, run_node
 from dp_hil.ros.topics import (
     CLOCK,
     DISTURBANCE_TRUTH,
+    PLANT_POSE_KEYS,
     SENSOR_POSE,
     SENSOR_TWIST,
     THRUST_APPLIED,
@@ -76,7 +77,6 @@ from dp_plant.sensors import measure
 # Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
 STATS_WINDOW = 10_000
 MAX_CATCH_UP_S = 10.0  # a longer stall of the plant moves its schedule instead
-POSE_KEYS = ("north_m", "east_m", "yaw_rad")  # the true pose in /diagnostics
 # realtime: how long the first sample waits for its command before the schedule starts anyway
 FIRST_COMMAND_WAIT_S = 2.0
 
@@ -471,7 +471,7 @@ class PlantNode(DpNode[PlantSettings]):
             "last_sample_answered": self._final_answered,
         }
         eta = true_pose(self._state)  # where the vessel is (the launcher's progress line)
-        values.update({k: f"{v:.4f}" for k, v in zip(POSE_KEYS, eta, strict=True)})
+        values.update({k: f"{v:.4f}" for k, v in zip(PLANT_POSE_KEYS, eta, strict=True)})
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
         if self._timeouts and self._timeout_reported_k == self._k:
             return ERROR, f"lockstep: waiting for command k={self._k}", values

@@ -60,6 +60,7 @@ from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.ros.topics import (
     BY_NAME,
     DIAGNOSTICS,
+    PLANT_POSE_KEYS,
     POSE,
     SENSOR_PATH,
     SETPOINT,
@@ -72,7 +73,6 @@ from dp_hil.ros.topics import (
 from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import Scenario
 from dp_hil.sim.trajectory import Trajectory
-from dp_plant.plant_node import POSE_KEYS
 
 NODE_MODULES = {
     "plant": "dp_plant.plant_node",
@@ -324,7 +324,7 @@ class RunMonitor(Node):
         samples = self.raw.get(TRUTH_POSE, [])
         if samples:
             return eta_from_pose(deserialize_message(samples[-1], PoseStamped))
-        values = [self.plant.number(k) for k in POSE_KEYS]
+        values = [self.plant.number(k) for k in PLANT_POSE_KEYS]
         return None if None in values else np.array(values, dtype=float)
 
 

@@ -196,6 +196,9 @@ CHAIN_TOPICS = tuple(t.name for t in TOPICS if t.chain)
 # what the vessel's sensors send the control computer: its QoS may be set per run (reliable, the
 # table's, or best effort: a lost sample is not repeated)
 SENSOR_PATH = (SENSOR_POSE, SENSOR_TWIST)
+# the plant's true pose in its /diagnostics values (the launcher's progress line without a
+# live reader of truth/pose)
+PLANT_POSE_KEYS = ("north_m", "east_m", "yaw_rad")
 
 
 def holds(condition: Condition | None, params: Mapping[str, Mapping[str, Any]]) -> bool | None:
