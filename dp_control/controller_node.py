@@ -1,11 +1,11 @@
 """Controller node: eq (12)-(15)/(27) for each stamp whose pose, twist and d_hat have arrived.
 
 Publishes control/wrench (the generalized force demand) with the stamp of its inputs. The
-setpoint comes from the `setpoint` topic (transient-local) or, until one arrives, from the
-initial_setpoint parameter (NaN: hold the first measured pose). Inputs further apart than
-max_gap_periods sample periods (the period: the shortest step seen) are a gap: logged, counted
-on /diagnostics, and the controller restarts its fuzzy weights and reference model
-(`controller.restarted`) instead of adapting over the gap.
+setpoint comes from the `setpoint` topic (two readers: transient-local and volatile) or, until
+one arrives, from the initial_setpoint parameter (NaN: hold the first measured pose). Inputs
+further apart than max_gap_periods sample periods (the period: the shortest step seen) are a
+gap: logged, counted on /diagnostics, and the controller restarts its fuzzy weights and
+reference model (`controller.restarted`) instead of adapting over the gap.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from dp_hil.ros.conversions import (
     wrench_msg,
 )
 from dp_hil.ros.node import OK, WARN, DpNode, run_node
+from dp_hil.ros.qos import SETPOINT_LIVE_QOS
 from dp_hil.ros.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, POSE, SETPOINT, TWIST
 
 _MAX_PENDING = 1000
@@ -44,8 +45,20 @@ class ControllerNode(DpNode[ControllerSettings]):
         self.subscription(POSE, self._input(POSE, eta_from_pose))
         self.subscription(TWIST, self._input(TWIST, nu_from_twist))
         self.subscription(DISTURBANCE_ESTIMATE, self._input(DISTURBANCE_ESTIMATE, tau_from_wrench))
-        # the operator's setpoint may come at any time, or never (initial_setpoint)
-        self.subscription(SETPOINT, self._on_setpoint, writers=0, stamp_window=False)
+        # The operator's setpoint may come at any time, or never (initial_setpoint). Two
+        # readers: the transient-local one gets the setpoint a latched publisher keeps (the
+        # launcher's, also after a respawn); the volatile one matches any publisher, e.g. a
+        # default `ros2 topic pub`. A message both deliver is taken once (`once`).
+        for live in (False, True):
+            self.subscription(
+                SETPOINT,
+                self._on_setpoint,
+                writers=0,
+                stamp_window=False,
+                qos=SETPOINT_LIVE_QOS if live else None,
+                quiet_incompatible=not live,
+                once=True,
+            )
         self.expect_input(POSE, TWIST, DISTURBANCE_ESTIMATE)
 
     def cleanup(self) -> None:

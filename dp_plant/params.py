@@ -61,6 +61,7 @@ class PlantSettings:
     input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
     stranger_action: str = "safe"  # ignore every command while a stranger publishes them
     inject_sensor_fault: str = "none"  # HIL fault injection on sensors/pose (run-time)
+    wait_for_recorder: bool = False  # activation waits for a recorder on every plant topic
 
 
 def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
@@ -113,6 +114,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         command_timeout_periods=int(v["command_timeout_periods"]),
         command_timeout_action=str(v["command_timeout_action"]),
         inject_sensor_fault=str(v["inject_sensor_fault"]),
+        wait_for_recorder=bool(v["wait_for_recorder"]),
         input_stamp_window_s=float(v["input_stamp_window_s"]),
         stranger_action=str(v["stranger_action"]),
     )
@@ -288,6 +290,12 @@ PLANT = NodeContract(
             read_only=False,
             choices=SENSOR_FAULTS,
             runtime_only=True,
+        ),
+        ParamSpec(
+            "wait_for_recorder",
+            False,
+            "activation waits until one more reader than the graph's own (a recorder) reads "
+            "every topic the plant publishes, so a bag misses no sample (ros2 launch record:=true)",
         ),
         ParamSpec(
             "lockstep_timeout_s",

@@ -128,6 +128,11 @@ class PlantNode(DpNode[PlantSettings]):
         self._tick_timer: Timer | None = None
         self._clock_pub: Publisher | None = None
 
+    def table_publications(self) -> list[tuple[Any, int]]:
+        """The table's readers of each plant topic, plus the recorder when asked to wait for it."""
+        extra = int(self.settings.wait_for_recorder)
+        return [(topic, readers + extra) for topic, readers in super().table_publications()]
+
     # --- lifecycle ---------------------------------------------------------------------
     def configure(self) -> None:
         self._reset_run()

@@ -1,13 +1,22 @@
-"""Native ROS 2 Jazzy: `ros2 launch dp_hil dp_hil.launch.py [namespace:=cs2] [params_file:=...]`.
+"""Native ROS 2 Jazzy: `ros2 launch dp_hil dp_hil.launch.py [ARG:=VALUE ...]`.
+
+Arguments (`ros2 launch dp_hil dp_hil.launch.py --show-args`):
+  namespace:=cs2        the vessel's namespace; topics are /<namespace>/state/pose, ...
+  params_file:=PATH     ROS parameter file (default the package's config/dp_hil.params.yaml:
+                        the paper scenario in realtime, holding position until stopped)
+  record:=false         true: also run the recorder; the plant starts only when the recorder
+                        reads every topic it publishes (plant parameter wait_for_recorder)
+  bag:=PATH             the bag directory to create (default dp_hil_<date>-<time> in the
+                        working directory, new per launch); a recorder that cannot create it
+                        ends the launch
 
 Starts the same four node executables as `dp-hil run`, with the same parameter file the
-launcher would write for the paper scenario (config/dp_hil.params.yaml, made by
-`dp-hil params config/scenarios/paper.yaml`), and `lifecycle_manager`, which brings the managed
-nodes up as the launcher does: configure all, activate the control side, then the plant (each
-activation waits until the node's endpoints are matched). `ros2 lifecycle get/set` work on
-every node. For another scenario: `dp-hil params SCENARIO --out my.yaml` and pass
-`params_file:=my.yaml`. `record:=true bag:=DIR` also starts the recorder (rosbag2 MCAP bag),
-activated before the plant. (pip/venv users: `dp-hil run` does the same without `launch`.)
+launcher would write for the paper scenario (`dp-hil params config/scenarios/paper.yaml
+--duration 0`), and `lifecycle_manager`, which brings the managed nodes up as the launcher does:
+configure all, activate the control side, the recorder, then the plant (each activation waits
+until the node's endpoints are matched). `ros2 lifecycle get/set` work on every node. For
+another scenario: `dp-hil params SCENARIO --out my.yaml` and pass `params_file:=my.yaml`.
+(pip/venv users: `dp-hil run` does the same without `launch`.)
 
 Faults: the control-side nodes (observer, controller, allocator) have `respawn` (after
 RESPAWN_DELAY_S, 1 s); lifecycle_manager notices a restarted node
@@ -18,13 +27,15 @@ would start over): when it dies the run is over. Every process gets dp_hil's Fas
 """
 
 import os
+import time
 
 from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, Shutdown
 from launch.conditions import IfCondition, UnlessCondition
 from launch.launch_description import LaunchDescription
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 
 import dp_hil.graph
 
@@ -52,13 +63,15 @@ def generate_launch_description() -> LaunchDescription:
         ),
     }
 
+    record = LaunchConfiguration("record")
+    waits = {"wait_for_recorder": ParameterValue(record, value_type=bool)}
     nodes = [
         Node(
             package=PACKAGE,
             executable=exe,
             name=exe,
             namespace=namespace,
-            parameters=[params_file],
+            parameters=[params_file, *([waits] if exe == "plant" else [])],
             output="screen",
             # every dp_hil process keeps DDS on this machine unless the user says otherwise
             additional_env=local_dds,
@@ -75,9 +88,9 @@ def generate_launch_description() -> LaunchDescription:
         parameters=[{"output": LaunchConfiguration("bag")}],
         output="screen",
         additional_env=local_dds,
-        condition=IfCondition(LaunchConfiguration("record")),
+        condition=IfCondition(record),
+        on_exit=Shutdown(reason="the recorder exited"),  # a run asked to record is not run bare
     )
-    record = LaunchConfiguration("record")
     managers = [
         Node(
             package=PACKAGE,
@@ -93,12 +106,24 @@ def generate_launch_description() -> LaunchDescription:
     ]
     return LaunchDescription(
         [
-            DeclareLaunchArgument("namespace", default_value="cs2", description="vessel namespace"),
             DeclareLaunchArgument(
-                "params_file", default_value=default_params, description="ROS parameter file"
+                "namespace", default_value="cs2", description="vessel namespace (topics under it)"
             ),
-            DeclareLaunchArgument("record", default_value="false", description="record a bag"),
-            DeclareLaunchArgument("bag", default_value="dp_hil_bag", description="bag directory"),
+            DeclareLaunchArgument(
+                "params_file",
+                default_value=default_params,
+                description="ROS parameter file (default: the paper scenario, holding position)",
+            ),
+            DeclareLaunchArgument(
+                "record",
+                default_value="false",
+                description="true: record a bag; the plant starts when the recorder listens",
+            ),
+            DeclareLaunchArgument(
+                "bag",
+                default_value=time.strftime("dp_hil_%Y_%m_%d-%H_%M_%S"),
+                description="bag directory to create (default: new per launch)",
+            ),
             recorder,
             *nodes,
             *managers,

@@ -203,20 +203,26 @@ def test_scenario_keys_are_checked(data: dict[str, Any], match: str) -> None:
 
 
 def test_shipped_params_file_is_the_paper_scenario(tmp_path: Path) -> None:
-    # config/dp_hil.params.yaml is generated; it must not drift from paper.yaml.
+    # config/dp_hil.params.yaml is generated; it must not drift from paper.yaml. It holds the
+    # setpoint until stopped (--duration 0: no duration_s, the plant's default 0 = never stop).
     out = tmp_path / "p.yaml"
-    subprocess.run(
-        [sys.executable, "-m", "dp_hil", "params", str(PAPER), "--out", str(out)], check=True
-    )
+    command = ["params", str(PAPER), "--duration", "0", "--out", str(out)]
+    subprocess.run([sys.executable, "-m", "dp_hil", *command], check=True)
     shipped = yaml.safe_load((ROOT / "config" / "dp_hil.params.yaml").read_text())
     assert shipped == yaml.safe_load(out.read_text())
     paper = load_scenario(PAPER)
-    expected = params_file_data(paper.changed_parameters("realtime"), "/**")
+    changed = paper.changed_parameters("realtime")
+    assert changed["plant"].pop("duration_s") == 40.0
+    expected = params_file_data(changed, "/**")
     assert shipped == expected
+    assert "duration_s" not in shipped["/**/plant"]["ros__parameters"]
     # only what differs from the nodes' own defaults; with them, every value of the scenario
     for node, values in paper.graph_parameters("realtime").items():
         written = shipped[f"/**/{node}"]["ros__parameters"]
         rebuilt = CONTRACTS[node].values({k: v for k, v in written.items() if k != "use_sim_time"})
+        if node == "plant":
+            assert rebuilt.pop("duration_s") == 0.0
+            assert values.pop("duration_s") == 40.0
         assert _same(rebuilt, values), node
 
 

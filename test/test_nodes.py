@@ -554,9 +554,17 @@ def test_a_setpoint_too_far_or_not_finite_is_refused_and_the_old_one_kept(ros) -
     setpoint.publish(near)
     assert spin_until(executor, lambda: not np.allclose(node._eta_d, [1.0, 1.0, 0.0]))
     np.testing.assert_allclose(node._eta_d, eta_from_pose(near))
+    # each message reached both readers and was taken once
     assert node._rejected_setpoints == 1 and node._rejected == {"setpoint": 1}  # step, NaN
     level, message, _ = node.health()
     assert level == DiagnosticStatus.WARN and "1 setpoints rejected" in message
+    # `ros2 topic pub`'s default QoS (reliable, volatile, depth 10) reaches the volatile reader
+    default_pub = probe.node.create_publisher(PoseStamped, "setpoint", 10)
+    assert spin_until(executor, lambda: default_pub.get_subscription_count() == 1)
+    assert setpoint.get_subscription_count() == 2
+    later = pose_msg([2.0, 4.0, -0.5], 0)
+    default_pub.publish(later)
+    assert spin_until(executor, lambda: np.allclose(node._eta_d, eta_from_pose(later)))
     node.destroy_node()
 
 

@@ -65,13 +65,15 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSPolicyKind
+from rclpy.qos import QoSPolicyKind, QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
@@ -164,6 +166,7 @@ class DpNode(LifecycleNode, Generic[T]):
         self._rejection_kinds: dict[str, str] = {}  # topic -> the last reason's kind
         self._sources: dict[str, _Source] = {}  # chain input -> its expected publisher
         self._checked: dict[str, Callable[[Any], None]] = {}  # topic -> callback behind checks
+        self._last_message: dict[str, bytes] = {}  # topic with two readers -> its last message
         self._stranger_events = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -199,17 +202,29 @@ class DpNode(LifecycleNode, Generic[T]):
         writers: int = 1,
         stamp_window: bool = True,
         on_invalid: Callable[[Any], None] | None = None,
+        qos: QoSProfile | None = None,
+        quiet_incompatible: bool = False,
+        once: bool = False,
     ) -> Subscription:
         """A subscription of a table topic; every message is checked first (`checks`: stamp
         window, frame, finite values) and a rejected one is counted, reported and never
         handed to the callback. stamp_window False: an operator's command (the setpoint), not
         a sample: any stamp. on_invalid: called with a message whose header is right but whose
-        values are not (its stamp still marks a sample; the values must not be used)."""
+        values are not (its stamp still marks a sample; the values must not be used). qos: a
+        profile other than the table's (a second reader of the topic); quiet_incompatible: a
+        publisher this reader cannot match is logged at debug level, not as a warning. once: the
+        topic has two readers (both once=True); a message equal byte for byte to the last one
+        either took is the same message through the other reader and is dropped."""
         row = BY_NAME[topic]
 
         def checked(msg: Any) -> None:
             if source is not None and not self._trusted(source):
                 return
+            if once:
+                data = serialize_message(msg)
+                if data == self._last_message.get(topic):
+                    return
+                self._last_message[topic] = data
             window = float(getattr(self.settings, "input_stamp_window_s", 0.0))
             now = self.now_ns() if window > 0.0 and stamp_window else None
             reason = header_problem(msg, now or 0, window if now is not None else 0.0)
@@ -233,8 +248,9 @@ class DpNode(LifecycleNode, Generic[T]):
             message_class(row.type),
             topic,
             checked,
-            copy_of(PROFILES[row.qos]),
-            qos_overriding_options=_overridable(topic),
+            copy_of(qos or PROFILES[row.qos]),
+            qos_overriding_options=_overridable(topic) if qos is None else None,
+            event_callbacks=self._debug_incompatible(topic) if quiet_incompatible else None,
         )
         self._endpoints.append(sub)
         source = _Source(row.publisher, sub) if row.publisher in NODES else None
@@ -244,6 +260,15 @@ class DpNode(LifecycleNode, Generic[T]):
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
         return sub
+
+    def _debug_incompatible(self, topic: str) -> SubscriptionEventCallbacks:
+        def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
+            self.log.debug(
+                f"{topic}: a publisher this reader cannot match (policy "
+                f"{event.last_policy_kind}); another reader of the topic takes it"
+            )
+
+        return SubscriptionEventCallbacks(incompatible_qos=incompatible)
 
     def now_ns(self) -> int | None:
         """The node's time [ns]: its ROS clock, or with sample_clock the newest sample stamp it
@@ -392,6 +417,7 @@ class DpNode(LifecycleNode, Generic[T]):
         self._links.clear()
         self._sources.clear()
         self._checked.clear()
+        self._last_message.clear()
         self._inputs.clear()
 
     def lifecycle_state(self) -> str:

@@ -28,6 +28,14 @@ CHAIN_QOS = _latched(CHAIN_DEPTH)
 CHAIN_READER_QOS = _latched(LOSSLESS_READER_DEPTH)
 # Operator setpoint: the last one is kept for late joiners.
 SETPOINT_QOS = _latched(1)
+# The controller's second setpoint reader: volatile, so it also matches a volatile publisher
+# (`ros2 topic pub`'s default QoS), which the transient-local reader cannot.
+SETPOINT_LIVE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
 )
