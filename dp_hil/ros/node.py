@@ -91,6 +91,7 @@ from dp_hil.ros.topics import (
 )
 
 T = TypeVar("T")
+UNCONFIGURED_HINT_S = 5.0  # a node still unconfigured this long after start says how to proceed
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -651,9 +652,19 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     before = resource.getrusage(resource.RUSAGE_SELF)  # start-up excluded from the figures
     if profiler is not None:
         profiler.enable()
+    hint_at = time.monotonic() + UNCONFIGURED_HINT_S
     try:
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            if hint_at and time.monotonic() > hint_at:
+                hint_at = 0.0
+                if isinstance(node, DpNode) and node.lifecycle_state() == "unconfigured":
+                    name = node.get_fully_qualified_name()
+                    node.log.info(
+                        f"{name} is a managed node, still unconfigured: `ros2 run dp_hil "
+                        f"lifecycle_manager` (same namespace) brings the graph up, or `ros2 "
+                        f"lifecycle set {name} configure` then `activate`"
+                    )
         node.drain(executor)
     finally:
         if profiler is not None:
