@@ -24,6 +24,7 @@ NODE_SCRIPTS = [
     "allocator = dp_allocation.allocator_node:main",
     "recorder = dp_hil.bag.recorder_node:main",
     "lifecycle_manager = dp_hil.graph.lifecycle:main",
+    "foxglove = dp_hil.viz.foxglove_node:main",
 ]
 COMMAND = "dp-hil = dp_hil.cli:main"
 # pip builds a wheel (PEP 517: bdist_wheel, editable_wheel); colcon runs install or develop
@@ -39,6 +40,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
         ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + PACKAGE + "/config/foxglove", glob("config/foxglove/*.json")),
         ("share/" + PACKAGE + "/launch", glob("launch/*.launch.py")),
     ],
     python_requires=">=3.11",

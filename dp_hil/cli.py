@@ -89,6 +89,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             split=args.split,
             link=args.link,
             sensor_qos=args.sensor_qos,
+            foxglove_port=args.foxglove,
         )
     except RunError as exc:
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
@@ -671,6 +672,16 @@ def build_parser() -> argparse.ArgumentParser:
         default="reliable",
         help="QoS of the sensor path (sensors/pose, sensors/twist): reliable (default) or "
         "best_effort (a lost sample is not repeated)",
+    )
+    p_run.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=8765,
+        default=None,
+        metavar="PORT",
+        help="also serve a Foxglove live view of the run on ws://127.0.0.1:PORT (default 8765; "
+        "open it in Foxglove with config/foxglove/dp_hil.json)",
     )
     p_run.set_defaults(func=cmd_run)
     p_ana = sub.add_parser("analyze", help="metrics, the paper's figures and report.md of a bag")

@@ -9,6 +9,9 @@ Arguments (`ros2 launch dp_hil dp_hil.launch.py --show-args`):
   bag:=PATH             the bag directory to create (default dp_hil_<date>-<time> in the
                         working directory, new per launch); a recorder that cannot create it
                         ends the launch
+  foxglove:=false       true: also serve the Foxglove live view (dp_hil.viz.foxglove_node;
+                        needs foxglove-sdk) on ws://127.0.0.1:<foxglove_port>
+  foxglove_port:=8765
 
 Starts the same four node executables as `dp-hil run`, with the same parameter file the
 launcher would write for the paper scenario (`dp-hil params config/scenarios/paper.yaml
@@ -64,6 +67,16 @@ def generate_launch_description() -> LaunchDescription:
     }
 
     record = LaunchConfiguration("record")
+    foxglove = Node(
+        package=PACKAGE,
+        executable="foxglove",
+        name="foxglove",
+        namespace=namespace,
+        parameters=[{"port": ParameterValue(LaunchConfiguration("foxglove_port"), value_type=int)}],
+        output="screen",
+        additional_env=local_dds,
+        condition=IfCondition(LaunchConfiguration("foxglove")),
+    )
     waits = {"wait_for_recorder": ParameterValue(record, value_type=bool)}
     nodes = [
         Node(
@@ -124,7 +137,14 @@ def generate_launch_description() -> LaunchDescription:
                 default_value=time.strftime("dp_hil_%Y_%m_%d-%H_%M_%S"),
                 description="bag directory to create (default: new per launch)",
             ),
+            DeclareLaunchArgument(
+                "foxglove", default_value="false", description="true: serve the Foxglove live view"
+            ),
+            DeclareLaunchArgument(
+                "foxglove_port", default_value="8765", description="its WebSocket port"
+            ),
             recorder,
+            foxglove,
             *nodes,
             *managers,
         ]

@@ -85,6 +85,7 @@ MODULES = {
     **NODE_MODULES,
     "recorder": RECORDER_MODULE,
     "lifecycle_manager": "dp_hil.graph.lifecycle",
+    "foxglove": "dp_hil.viz.foxglove_node",
 }
 # discovery time given to an already running graph before ours is checked against it
 DUPLICATE_SETTLE_S = 0.25
@@ -360,6 +361,7 @@ def run_graph(
     split: str | None = None,
     link: LinkSpec | None = None,
     sensor_qos: str = "reliable",
+    foxglove_port: int | None = None,
 ) -> RunResult:
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
@@ -382,6 +384,8 @@ def run_graph(
     None: a plain veth pair. Counters in metrics["graph"]["split"]["link"].
     sensor_qos: the sensor path's QoS (sensors/pose, sensors/twist): "reliable" (the table's)
     or "best_effort" (volatile; a lost sample is not repeated, the observer goes on without it).
+    foxglove_port: also run the Foxglove live view (dp_hil.viz.foxglove_node) on this port
+    (0: any free one; its log says which); None: no live view.
     """
     if split is not None and split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)} or None, got {split!r}")
@@ -395,6 +399,8 @@ def run_graph(
         raise ValueError("a link setting needs split='netns' (--split netns)")
     if sensor_qos not in SENSOR_QOS:
         raise ValueError(f"sensor_qos must be one of {list(SENSOR_QOS)}, got {sensor_qos!r}")
+    if foxglove_port is not None and not 0 <= foxglove_port <= 65535:
+        raise ValueError(f"foxglove port must be 0-65535, got {foxglove_port}")
     args = dict(locals())
     del args["split"], args["link"]
     if split == "netns":
@@ -480,6 +486,7 @@ def _run_graph(
     on_disk_full: str = "stop",
     executor: str | None = None,
     sensor_qos: str = "reliable",
+    foxglove_port: int | None = None,
     sides: dict[str, Side] | None = None,
 ) -> RunResult:
     """run_graph's run on one host, or (sides) on the control side of the split."""
@@ -508,6 +515,10 @@ def _run_graph(
             **recorder_overrides,
         }
         names.insert(0, "recorder")  # configured first, so nothing is published before it listens
+    viewers = []  # not managed: serving from its start, stopped with the graph
+    if foxglove_port is not None:
+        node_params["foxglove"] = {"port": foxglove_port}
+        viewers.append("foxglove")
     params_file = out / "params.yaml"
     params_file.write_text(params_yaml(params_file_data(node_params, ns, sample_clock=lockstep)))
     env = ros_environment(domain_id, rt_priority if not lockstep else 0, executor)
@@ -518,7 +529,10 @@ def _run_graph(
     # (a niceness of 10 for it made lockstep slower here: RTF 2.05-2.36 against 2.64-2.82)
     recorder_env = {**env, RT_PRIORITY_ENV: "0"}
 
-    envs = {n: recorder_env if n == "recorder" else env for n in [*names, *RESPAWNABLE]}
+    envs = {
+        n: recorder_env if n in ("recorder", *viewers) else env
+        for n in [*names, *RESPAWNABLE, *viewers]
+    }
     if sides is not None:  # this process is in the control namespace already (_run_split)
         for n in envs:
             side = sides[side_of(n)]
@@ -545,7 +559,7 @@ def _run_graph(
             spinner.add_node(monitor)
             procs = {
                 n: start_node(n, ns, params_file, envs[n], log_dir, netns=netns_of(n))
-                for n in names
+                for n in [*viewers, *names]
             }
 
             running = False  # brought up: from now on a control-side exit follows on_node_exit

@@ -1,0 +1,1 @@
+"""Visualisation of a running graph: the Foxglove live view (foxglove_node) and its scene."""
