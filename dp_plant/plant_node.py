@@ -48,6 +48,7 @@ from sensor_msgs.msg import JointState
 from dp_hil.ros.conversions import (
     named_values_msg,
     ns_to_time,
+    odometry_msg,
     pose_msg,
     sensor_pose_msg,
     sensor_twist_msg,
@@ -66,6 +67,7 @@ from dp_hil.ros.topics import (
     THRUST_APPLIED,
     THRUST_COMMAND,
     TRUTH_ENVIRONMENT,
+    TRUTH_ODOMETRY,
     TRUTH_POSE,
     TRUTH_TWIST,
 )
@@ -142,6 +144,7 @@ class PlantNode(DpNode[PlantSettings]):
         )
         self._pose_pub = self.publisher(TRUTH_POSE)
         self._twist_pub = self.publisher(TRUTH_TWIST)
+        self._odometry_pub = self.publisher(TRUTH_ODOMETRY)
         self._applied_pub = self.publisher(THRUST_APPLIED)
         self._truth_pub = self.publisher(DISTURBANCE_TRUTH)
         self._environment_pub = self.publisher(TRUTH_ENVIRONMENT)
@@ -217,8 +220,10 @@ class PlantNode(DpNode[PlantSettings]):
         stamp = self._stamp(self._k)
         if self._clock_pub is not None:
             self._clock_pub.publish(ClockMsg(clock=ns_to_time(stamp)))
-        self._pose_pub.publish(pose_msg(true_pose(self._state), stamp))
+        eta = true_pose(self._state)
+        self._pose_pub.publish(pose_msg(eta, stamp))
         self._twist_pub.publish(twist_msg(self._state.nu, stamp))
+        self._odometry_pub.publish(odometry_msg(eta, self._state.nu, stamp))
 
     def _on_command(self, msg: JointState) -> None:
         self.mark_input(THRUST_COMMAND)

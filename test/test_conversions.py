@@ -67,3 +67,24 @@ def test_bad_thrust_commands_are_rejected(names, effort, match) -> None:
     msg = JointState(name=names, effort=effort)
     with pytest.raises(ValueError, match=match):
         thrust_from_joint_state(msg, ["stern_port", "stern_starboard", "bow"])
+
+
+def test_odometry_carries_the_pose_in_world_and_the_velocity_in_the_body_frame() -> None:
+    from dp_hil.ros.conversions import (
+        BODY_FRAME,
+        WORLD_FRAME,
+        eta_from_pose,
+        nu_from_twist,
+        odometry_msg,
+        pose_msg,
+        twist_msg,
+    )
+
+    eta, nu, stamp = [1.5, -2.0, 0.7], [0.3, -0.1, 0.05], 1_234_000_000
+    odom = odometry_msg(eta, nu, stamp)
+    assert (odom.header.frame_id, odom.child_frame_id) == (WORLD_FRAME, BODY_FRAME)
+    assert odom.header.stamp == pose_msg(eta, stamp).header.stamp
+    pose, twist = pose_msg(eta, stamp), twist_msg(nu, stamp)
+    pose.pose, twist.twist = odom.pose.pose, odom.twist.twist
+    np.testing.assert_allclose(eta_from_pose(pose), eta, rtol=1e-15)
+    np.testing.assert_allclose(nu_from_twist(twist), nu, rtol=1e-15)

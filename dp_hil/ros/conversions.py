@@ -1,9 +1,9 @@
 """The one place numpy vectors become messages and back (no rclpy.init needed to use it).
 
-eta <-> PoseStamped (world_ned), nu <-> TwistStamped (base_link_frd), measurements <->
-Pose/TwistWithCovarianceStamped (covariance[0] = -1: no fix), named values <-> JointState.position,
-tau <-> WrenchStamped (force.x, force.y, torque.z), thruster forces <-> JointState.effort.
-Stamps are integer nanoseconds; a run's stamps are epoch + k * period_ns.
+eta <-> PoseStamped (world_ned), nu <-> TwistStamped (base_link_frd), both -> Odometry,
+measurements <-> Pose/TwistWithCovarianceStamped (covariance[0] = -1: no fix), named values <->
+JointState.position, tau <-> WrenchStamped (force.x, force.y, torque.z), thruster forces <->
+JointState.effort. Stamps are integer nanoseconds; a run's stamps are epoch + k * period_ns.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from geometry_msgs.msg import (
     TwistWithCovarianceStamped,
     WrenchStamped,
 )
+from nav_msgs.msg import Odometry
 from numpy.typing import ArrayLike
 from sensor_msgs.msg import JointState
 
@@ -136,6 +137,17 @@ def twist_msg(nu: ArrayLike, stamp: int) -> TwistStamped:
     msg.header.stamp = ns_to_time(stamp)
     msg.header.frame_id = BODY_FRAME
     msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = (float(v) for v in n)
+    return msg
+
+
+def odometry_msg(eta: ArrayLike, nu: ArrayLike, stamp: int) -> Odometry:
+    """nav_msgs/Odometry of the vessel: the pose in world_ned, the velocity in base_link_frd
+    (child_frame_id), as ROS tools expect; no covariance (the truth)."""
+    msg = Odometry()
+    msg.header = pose_msg(eta, stamp).header
+    msg.child_frame_id = BODY_FRAME
+    msg.pose.pose = pose_msg(eta, stamp).pose
+    msg.twist.twist = twist_msg(nu, stamp).twist
     return msg
 
 

@@ -25,6 +25,7 @@ SENSOR_TWIST = "sensors/twist"
 TRUTH_POSE = "truth/pose"
 TRUTH_TWIST = "truth/twist"
 TRUTH_ENVIRONMENT = "truth/environment"
+TRUTH_ODOMETRY = "truth/odometry"
 THRUST_APPLIED = "thrust/applied"
 THRUST_COMMAND = "thrust/command"
 THRUST_ALLOCATED = "thrust/allocated"
@@ -107,6 +108,15 @@ TOPICS: tuple[Topic, ...] = (
     Topic(
         TRUTH_TWIST,
         "geometry_msgs/msg/TwistStamped",
+        "plant",
+        (),
+        "chain",
+        1,
+        control_side_may_read=False,
+    ),
+    Topic(
+        TRUTH_ODOMETRY,
+        "nav_msgs/msg/Odometry",
         "plant",
         (),
         "chain",
