@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -89,6 +90,32 @@ def test_bag_is_read_by_rosbags_and_by_the_mcap_library(recorded: RunResult) -> 
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
     assert meta["message_count"] == sum(counts.values())
+    # Jazzy's canonical "infinite" durations, not the Foxy-era {2147483647, 4294967295}
+    for key in ("deadline", "lifespan", "liveliness_lease_duration"):
+        assert qos[0][key] == {"sec": 9223372036, "nsec": 854775807}, key
+    # the rosbag2 metadata record: the distro and the whole metadata.yaml, in the .mcap itself
+    with (bag / "bag_0.mcap").open("rb") as f:
+        records = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    assert records["rosbag2"]["ROS_DISTRO"] == "jazzy"
+    assert records["rosbag2"]["serialized_metadata"] == (bag / "metadata.yaml").read_text()
+
+
+def test_a_bag_converted_to_sqlite3_is_analysed_like_its_mcap_original(
+    recorded: RunResult, tmp_path: Path
+) -> None:
+    converted = tmp_path / "as_sqlite3"
+    convert = Path(sys.executable).with_name("rosbags-convert")
+    cmd = [str(convert), "--src", str(recorded.out_dir / "bag"), "--dst", str(converted)]
+    subprocess.run([*cmd, "--dst-storage", "sqlite3"], check=True, capture_output=True)
+    assert list(converted.glob("*.db3")) and not list(converted.glob("*.mcap"))
+    original, again = load_run(recorded.out_dir / "bag"), load_run(converted)
+    assert again.counts == original.counts
+    np.testing.assert_array_equal(again.trajectory.eta, original.trajectory.eta)
+    assert again.metrics() == original.metrics()
+    analyze = ["analyze", str(converted), "--json", "--out", str(tmp_path)]
+    out = subprocess.run([sys.executable, "-m", "dp_hil", *analyze], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout) == original.metrics()
 
 
 def test_analysis_writes_the_papers_figures_and_a_report(

@@ -47,9 +47,12 @@ MIN_FREE_BYTES = 16 * 1024 * 1024
 DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO)
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
-# QoS dictionary as rosbag2 (metadata version 9) writes offered_qos_profiles.
+# QoS dictionary as rosbag2 (metadata version 9) writes offered_qos_profiles; an unset
+# deadline, lifespan or lease is rmw's RMW_DURATION_INFINITE (INT64_MAX ns), as Jazzy's rosbag2
+# writes it (not the Foxy-era {2147483647, 4294967295}).
 QosDict = dict[str, Any]
-_DURATION_UNSET = {"sec": 2147483647, "nsec": 4294967295}
+_DURATION_INFINITE = {"sec": 9223372036, "nsec": 854775807}
+ROS_DISTRO = "jazzy"
 
 
 def qos_dict(reliability: str, durability: str, depth: int, history: str = "keep_last") -> QosDict:
@@ -58,10 +61,10 @@ def qos_dict(reliability: str, durability: str, depth: int, history: str = "keep
         "depth": depth,
         "reliability": reliability,
         "durability": durability,
-        "deadline": dict(_DURATION_UNSET),
-        "lifespan": dict(_DURATION_UNSET),
+        "deadline": dict(_DURATION_INFINITE),
+        "lifespan": dict(_DURATION_INFINITE),
         "liveliness": "automatic",
-        "liveliness_lease_duration": dict(_DURATION_UNSET),
+        "liveliness_lease_duration": dict(_DURATION_INFINITE),
         "avoid_ros_namespace_conventions": False,
     }
 
@@ -281,23 +284,36 @@ class BagWriter:
             return
         self._closed = True
         self._reserve.unlink(missing_ok=True)  # its room is for this summary and metadata
+        text = metadata_yaml(
+            self.path.name, list(self.topics.values()), self.start_ns or 0, self.end_ns
+        )
+        # the record rosbag2's MCAP storage writes (and reads the distro from), with the whole
+        # metadata.yaml as newer rosbag2 also keeps it: the .mcap alone describes the bag
+        self._writer.add_metadata(
+            "rosbag2", {"ROS_DISTRO": ROS_DISTRO, "serialized_metadata": text}
+        )
         self._writer.finish()
         # flush, not fsync: the threat is a dying process (the page cache survives it); an
         # fsync of a large bag can take seconds on a busy disk and hold up the run's stop
         self._file.close()
-        write_metadata(
-            self.bag_dir,
-            self.path.name,
-            list(self.topics.values()),
-            self.start_ns or 0,
-            self.end_ns,
-        )
+        _write_text(self.bag_dir, text)
 
 
 def write_metadata(
     bag_dir: Path, file_name: str, topics: Sequence[TopicInfo], start_ns: int, end_ns: int
 ) -> None:
     """metadata.yaml in rosbag2's format (version 9), as `ros2 bag info` and rosbags read it."""
+    _write_text(bag_dir, metadata_yaml(file_name, topics, start_ns, end_ns))
+
+
+def _write_text(bag_dir: Path, text: str) -> None:
+    tmp = bag_dir / (METADATA_FILE + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(bag_dir / METADATA_FILE)
+
+
+def metadata_yaml(file_name: str, topics: Sequence[TopicInfo], start_ns: int, end_ns: int) -> str:
+    """The text of metadata.yaml (rosbag2 version 9) for a bag of one file."""
     count = sum(t.count for t in topics)
     duration = max(0, end_ns - start_ns)
     info = {
@@ -332,12 +348,10 @@ def write_metadata(
                 }
             ],
             "custom_data": None,
-            "ros_distro": "jazzy",
+            "ros_distro": ROS_DISTRO,
         }
     }
-    tmp = bag_dir / (METADATA_FILE + ".tmp")
-    tmp.write_text(yaml.safe_dump(info, sort_keys=False))
-    tmp.replace(bag_dir / METADATA_FILE)
+    return yaml.safe_dump(info, sort_keys=False)
 
 
 def metadata_counts(bag_dir: Path) -> dict[str, int]:
@@ -367,7 +381,13 @@ class BagContents:
 
 
 def read_bag(bag: Path) -> BagContents:
-    """Every message of a bag directory or .mcap file, in file order; tolerant of truncation."""
+    """Every message of a bag directory or .mcap file, in file order; tolerant of truncation.
+    A rosbag2 directory in another storage (sqlite3, e.g. from `rosbags-convert
+    --dst-storage sqlite3` or `ros2 bag record -s sqlite3`) is read through rosbags' reader."""
+    if bag.is_dir() and not any(bag.glob("*.mcap")) and any(bag.glob("*.db3")):
+        return _read_rosbag2(bag)
+    if bag.suffix == ".db3":
+        return _read_rosbag2(bag.parent)
     path = mcap_path(bag) if bag.is_dir() else bag
     schemas: dict[int, str] = {}
     channels: dict[int, TopicInfo] = {}
@@ -414,6 +434,47 @@ def read_bag(bag: Path) -> BagContents:
             if not messages and not topics:
                 raise ValueError(f"{path}: not a readable MCAP file ({exc})") from exc
     return BagContents(topics, messages, metadata, complete)
+
+
+def _read_rosbag2(bag_dir: Path) -> BagContents:
+    """A rosbag2 bag in any storage rosbags reads, in log-time order (log time is the bag's
+    timestamp; it keeps no separate publish time). MCAP metadata (the run's parameters) is not
+    carried by such a bag: the analysis then uses the nodes' defaults."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.rosbag2.errors import ReaderError
+
+    topics: dict[str, TopicInfo] = {}
+    messages: list[BagMessage] = []
+    try:
+        with Reader(bag_dir) as reader:
+            for c in reader.connections:
+                qos = [_qos_of(q) for q in getattr(c.ext, "offered_qos_profiles", [])]
+                topics.setdefault(c.topic, TopicInfo(c.topic, c.msgtype, qos, c.digest))
+            for c, timestamp, data in reader.messages():
+                topics[c.topic].count += 1
+                messages.append(BagMessage(c.topic, c.msgtype, timestamp, timestamp, bytes(data)))
+    except ReaderError as exc:
+        raise ValueError(f"{bag_dir}: not a readable rosbag2 bag ({exc})") from exc
+    return BagContents(topics, messages, {}, True)
+
+
+def _qos_of(q: Any) -> QosDict:
+    """rosbags' Qos record as the QoS dictionary this module writes."""
+
+    def duration(t: Any) -> dict[str, int]:
+        return {"sec": int(t.sec), "nsec": int(t.nsec)}
+
+    return {
+        "history": q.history.name.lower(),
+        "depth": int(q.depth),
+        "reliability": q.reliability.name.lower(),
+        "durability": q.durability.name.lower(),
+        "deadline": duration(q.deadline),
+        "lifespan": duration(q.lifespan),
+        "liveliness": q.liveliness.name.lower(),
+        "liveliness_lease_duration": duration(q.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(q.avoid_ros_namespace_conventions),
+    }
 
 
 def repair(bag_dir: Path) -> tuple[int, Path]:
