@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 
 from dp_hil.analysis.report import analyze_bag
 from dp_hil.analysis.runs import load_run, reestimate
-from dp_hil.bag.bagfile import BagWriter, read_bag, repair, type_hash
+from dp_hil.bag.bagfile import BagWriter, leading_stamp_ns, read_bag, repair, type_hash
 from dp_hil.graph.launcher import RunResult, expected_counts, ros_environment, run_graph, start_node
 from dp_hil.graph.lifecycle import ManagedGraph
 from dp_hil.ros.conversions import stamp_ns, wrench_msg
@@ -60,6 +60,12 @@ def test_bag_round_trip_gives_the_live_counts_and_metrics(recorded: RunResult) -
     assert run.metrics() == {k: v for k, v in recorded.metrics.items() if k != "graph"}
     np.testing.assert_array_equal(run.trajectory.eta, recorded.trajectory.eta)
     np.testing.assert_array_equal(run.eta_d, [10.0, 10.0, 0.0])
+    # a lockstep bag is logged on sim time: every sample at its own stamp, from 0 on
+    contents = read_bag(recorded.out_dir / "bag")
+    chain = [m for m in contents.messages if m.topic in {f"/rec/{t}" for t in recorded.counts}]
+    assert chain and all(m.log_time == leading_stamp_ns(m.data) for m in chain)
+    assert min(m.log_time for m in contents.messages) == 0
+    assert max(m.log_time for m in contents.messages) == 3_000_000_000
 
 
 def test_bag_is_read_by_rosbags_and_by_the_mcap_library(recorded: RunResult) -> None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import errno
 import os
 import shutil
+import struct
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -67,6 +68,26 @@ def qos_dict(reliability: str, durability: str, depth: int, history: str = "keep
         "liveliness_lease_duration": dict(_DURATION_INFINITE),
         "avoid_ros_namespace_conventions": False,
     }
+
+
+def starts_with_stamp(msg_type: str) -> bool:
+    """Whether msg_type's CDR starts with a builtin_interfaces/Time (a std_msgs/Header or the
+    clock's time), which leading_stamp_ns reads."""
+    fields = _TYPESTORE.fielddefs.get(msg_type)
+    if not fields or not fields[1]:
+        return False
+    kind = fields[1][0][1][1]
+    return kind in ("std_msgs/msg/Header", "builtin_interfaces/msg/Time")
+
+
+def leading_stamp_ns(cdr: bytes) -> int | None:
+    """The builtin_interfaces/Time a message's CDR starts with (after the 4-byte encapsulation
+    header); None if too short."""
+    if len(cdr) < 12:
+        return None
+    order = "<" if cdr[1] & 1 else ">"  # encapsulation: CDR_LE = 0x0001
+    sec, nanosec = struct.unpack_from(order + "iI", cdr, 4)
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 def message_definition(msg_type: str) -> str:

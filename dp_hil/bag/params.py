@@ -9,6 +9,8 @@ from typing import Any
 from dp_common.params import NodeContract, ParamSpec
 from dp_common.validation import positive
 
+LOG_TIMES = ("receive", "stamp")
+
 
 @dataclass(frozen=True)
 class RecorderSettings:
@@ -18,6 +20,7 @@ class RecorderSettings:
     run_info: str  # YAML describing the run, stored in the bag (MCAP metadata "dp_hil")
     reserve_mb: float = 4.0  # room kept to close the bag on a full disk
     min_free_mb: float = 16.0  # the bag is closed when the disk has less free
+    log_time: str = "receive"  # a message's log time: when received, or its sample stamp
 
 
 def build(v: Mapping[str, Any]) -> RecorderSettings:
@@ -30,6 +33,7 @@ def build(v: Mapping[str, Any]) -> RecorderSettings:
         run_info=str(v["run_info"]),
         reserve_mb=float(v["reserve_mb"]),
         min_free_mb=float(v["min_free_mb"]),
+        log_time=str(v["log_time"]),
     )
 
 
@@ -69,6 +73,14 @@ RECORDER = NodeContract(
             True,
             0.0,
             1e6,
+        ),
+        ParamSpec(
+            "log_time",
+            "receive",
+            "each message's log time in the bag: receive (the DDS receive time, wall clock) or "
+            "stamp (the sample's stamp in its header, the clock's time for others: sim time in "
+            "lockstep, so the bag's timeline matches its data); publish time stays the source time",
+            choices=LOG_TIMES,
         ),
     ),
     build,

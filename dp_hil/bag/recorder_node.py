@@ -8,7 +8,9 @@ deactivate flushes; stopping the process drains what DDS still holds, then close
 QoS is adapted to the publishers found on each topic (a reliable subscription gets nothing from
 a best-effort publisher; a transient-local one would not match a volatile publisher): reliable
 only if every publisher is, transient-local only if every publisher is. Log time is the DDS
-receive time, publish time the source time. New topics are picked up while recording.
+receive time, or with log_time stamp the sample's own stamp (sim time in lockstep: the bag's
+timeline is its data's); publish time is the source time. New topics are picked up while
+recording.
 
 Intake in batches: the subscriptions belong to a second node of the process ("intake") that no
 executor spins, so no message wakes the recorder; every TAKE_PERIOD_S a timer takes what each
@@ -33,7 +35,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-from dp_hil.bag.bagfile import BagWriter, QosDict, qos_dict
+from dp_hil.bag.bagfile import (
+    BagWriter,
+    QosDict,
+    leading_stamp_ns,
+    qos_dict,
+    starts_with_stamp,
+)
 from dp_hil.bag.params import RECORDER, RecorderSettings
 from dp_hil.ros.node import ERROR, OK, DpNode, run_node
 from dp_hil.ros.qos import LOSSLESS_READER_DEPTH
@@ -44,6 +52,9 @@ GLOBAL_TOPICS = (CLOCK, DIAGNOSTICS)
 READER_DEPTH = LOSSLESS_READER_DEPTH
 DRAIN_QUIET_S = 0.3
 DRAIN_MAX_S = 5.0
+# log_time stamp: a stamp this far from the run's (a wall-clock stamp in a sim-time run) is on
+# another clock and is logged at the run's newest stamp
+OTHER_CLOCK_NS = 3600 * 1_000_000_000
 TAKE_PERIOD_S = 0.02  # 50 takes/s: ~70 messages per topic per take at 250 samples/s
 
 
@@ -85,6 +96,9 @@ class RecorderNode(DpNode[RecorderSettings]):
         self._skipped: dict[str, str] = {}
         self._last_write = 0.0
         self._timers: list[Any] = []
+        self._stamped: set[str] = set()  # recorded topics whose messages start with a stamp
+        self._sim_ns: int | None = None  # the clock's newest time (log_time stamp)
+        self._held: list[tuple[int, int, str, bytes]] = []  # before the first /clock
 
     def configure(self) -> None:
         s = self.settings
@@ -169,6 +183,8 @@ class RecorderNode(DpNode[RecorderSettings]):
                 [offered(p) for p in publishers],
                 str(publishers[0].topic_type_hash),
             )
+            if starts_with_stamp(types[0]):
+                self._stamped.add(topic)
             self._recorded[topic] = self._intake.create_subscription(
                 msg_type, topic, _never_called, adapted_qos(publishers), raw=True
             )
@@ -194,11 +210,39 @@ class RecorderNode(DpNode[RecorderSettings]):
         self._last_write = time.monotonic()
         batch.sort(key=lambda m: m[0])
         write = self._bag.write
-        for received, source, topic, data in batch:
-            write(topic, data, received, source)
+        if self.settings.log_time == "stamp":
+            for message in batch:
+                self._write_on_stamps(*message)
+        else:
+            for received, source, topic, data in batch:
+                write(topic, data, received, source)
         if self._early is None and self._bag.closed_early:
             self._notice_early_close()
         return len(batch)
+
+    def _write_on_stamps(self, received: int, source: int, topic: str, data: bytes) -> None:
+        """log_time stamp: a message is logged at its own stamp, or at the clock's newest
+        time if it has none or one on another clock (a wall-clock stamp in a sim-time run).
+        What comes before the first /clock waits for it (the run's time is unknown until
+        then); at the end, without any clock, it is logged at its receive time."""
+        assert self._bag is not None
+        if topic == CLOCK:
+            stamp = leading_stamp_ns(data)
+            if stamp is not None:
+                self._sim_ns = stamp if self._sim_ns is None else max(self._sim_ns, stamp)
+        if self._sim_ns is None:
+            self._held.append((received, source, topic, data))
+            return
+        held, self._held = self._held, []
+        for _, sent, name, cdr in [*held, (received, source, topic, data)]:
+            self._bag.write(name, cdr, self._stamp_time(name, cdr), sent)
+
+    def _stamp_time(self, topic: str, data: bytes) -> int:
+        assert self._sim_ns is not None
+        stamp = leading_stamp_ns(data) if topic in self._stamped else None
+        if stamp is not None and abs(stamp - self._sim_ns) < OTHER_CLOCK_NS:
+            return stamp
+        return self._sim_ns
 
     def health(self) -> tuple[int, str, dict[str, Any]]:
         if self._bag is None:
@@ -230,6 +274,9 @@ class RecorderNode(DpNode[RecorderSettings]):
     def _close(self) -> None:
         if self._bag is None:
             return
+        for received, source, topic, data in self._held:  # no clock came: receive times
+            self._bag.write(topic, data, received, source)
+        self._held = []
         bag, self._bag = self._bag, None
         try:
             bag.close()

@@ -512,6 +512,7 @@ def _run_graph(
             "topics": recorded,
             "flush_period_s": 0.5,
             "run_info": params_yaml(run_info),
+            "log_time": "stamp" if lockstep else "receive",  # lockstep: the bag on sim time
             **recorder_overrides,
         }
         names.insert(0, "recorder")  # configured first, so nothing is published before it listens
@@ -799,7 +800,8 @@ def chain_samples(
     bag: Path, namespace: str, need: dict[str, int]
 ) -> tuple[dict[str, list[bytes]], list[int]]:
     """The raw CDR records of each chain topic in the bag, in the order recorded, and the
-    receive times [ns, sorted] of the plant's samples (truth/pose)."""
+    wall-clock send times [ns, sorted] of the plant's samples (truth/pose; the publish time,
+    which stays on the wall clock when the bag logs on sim time)."""
     contents = read_bag(bag)
     by_name = {absolute(t, namespace): t for t in need}
     out: dict[str, list[bytes]] = {t: [] for t in need}
@@ -809,7 +811,7 @@ def chain_samples(
         if topic is not None:
             out[topic].append(m.data)
             if topic == TRUTH_POSE:
-                received.append(m.log_time)
+                received.append(m.publish_time)
     return out, sorted(received)
 
 

@@ -16,7 +16,6 @@ Not a managed node: it starts serving at once and stops on SIGINT/SIGTERM. Param
 
 from __future__ import annotations
 
-import struct
 import sys
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -35,7 +34,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from dp_common.thrusters import CS2_THRUSTERS
-from dp_hil.bag.bagfile import message_definition
+from dp_hil.bag.bagfile import leading_stamp_ns, message_definition
 from dp_hil.ros.conversions import eta_from_pose, stamp_ns
 from dp_hil.ros.node import init_process
 from dp_hil.ros.qos import SETPOINT_LIVE_QOS, SETPOINT_QOS
@@ -52,16 +51,6 @@ VIEW_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-
-def leading_stamp_ns(cdr: bytes) -> int | None:
-    """The builtin_interfaces/Time a message starts with (every table type does: a header or
-    the clock), from its CDR; None if too short."""
-    if len(cdr) < 12:
-        return None
-    order = "<" if cdr[1] & 1 else ">"  # encapsulation: CDR_LE = 0x0001
-    sec, nanosec = struct.unpack_from(order + "iI", cdr, 4)
-    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 class FoxgloveNode(Node):
