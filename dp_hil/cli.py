@@ -111,7 +111,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from dp_hil.analysis.metrics import compute_metrics
         from dp_hil.analysis.report import analyze_bag
 
-        run, bag_metrics, report_path = analyze_bag(bag, result.out_dir)
+        run, bag_metrics, report_path = analyze_bag(bag, result.out_dir, style=figure_style(args))
         # like with like: the live samples against the setpoint the bag ends with
         live = compute_metrics(result.trajectory, run.eta_d)
         differ = sorted(k for k in live if live[k] != bag_metrics.get(k))
@@ -179,7 +179,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
     bag_dir = args.bag if args.bag.is_dir() else args.bag.parent
     out = args.out or bag_dir.parent  # runs/<run>/bag -> runs/<run>/report.md, as `run` does
-    run, metrics, report_path = analyze_bag(args.bag, out, args.observer_gain)
+    run, metrics, report_path = analyze_bag(args.bag, out, args.observer_gain, figure_style(args))
     if not run.complete:
         print(
             f"warning: {args.bag} is truncated (killed recorder?); "
@@ -205,11 +205,29 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def figure_style(args: argparse.Namespace) -> Any:
+    """The figures' FigureStyle from --format and --dpi."""
+    from dp_hil.analysis.figures import FigureStyle
+
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    return FigureStyle(formats=formats, dpi=args.dpi)
+
+
+def add_figure_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--format",
+        default="png",
+        metavar="FMT[,FMT]",
+        help="figure formats, any of png, pdf, svg (e.g. png,pdf; default png)",
+    )
+    parser.add_argument("--dpi", type=int, default=150, help="raster resolution (default 150)")
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from dp_hil.analysis.report import compare_bags
 
     out = args.out or Path("compare")
-    metrics, path = compare_bags(args.bag_a, args.bag_b, out)
+    metrics, path = compare_bags(args.bag_a, args.bag_b, out, figure_style(args))
     for key in ("final_position_error_m", "settling_time_s", "iae_position", "thrust_energy"):
         print(f"{key:24s} A {metrics['A'][key]!s:>24}  B {metrics['B'][key]!s:>24}")
     print(f"overlay {path}")
@@ -683,6 +701,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="also serve a Foxglove live view of the run on ws://127.0.0.1:PORT (default 8765; "
         "open it in Foxglove with config/foxglove/dp_hil.json)",
     )
+    add_figure_options(p_run)
     p_run.set_defaults(func=cmd_run)
     p_ana = sub.add_parser("analyze", help="metrics, the paper's figures and report.md of a bag")
     p_ana.add_argument("bag", type=Path)
@@ -695,11 +714,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         help="re-run the observer offline with K0 = G I (repeatable)",
     )
+    add_figure_options(p_ana)
     p_ana.set_defaults(func=cmd_analyze)
     p_cmp = sub.add_parser("compare", help="overlay two recorded runs")
     p_cmp.add_argument("bag_a", type=Path)
     p_cmp.add_argument("bag_b", type=Path)
     p_cmp.add_argument("--out", type=Path, default=None, help="default: ./compare")
+    add_figure_options(p_cmp)
     p_cmp.set_defaults(func=cmd_compare)
     p_bag = sub.add_parser("bag", help="bag tools: info, repair (a killed recorder's bag)")
     p_bag.add_argument("action", choices=("info", "repair"))

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from dp_hil.analysis.figures import FIGURES, all_figures, disturbance
+from dp_hil.analysis.figures import DEFAULT_STYLE, FIGURES, FigureStyle, all_figures, disturbance
 from dp_hil.analysis.runs import RecordedRun, estimate_metrics, load_run, reestimate
 
 
@@ -80,15 +80,19 @@ def write_report(
 
 
 def analyze_bag(
-    bag: Path, out_dir: Path, observer_gains: Sequence[float] = ()
+    bag: Path,
+    out_dir: Path,
+    observer_gains: Sequence[float] = (),
+    style: FigureStyle = DEFAULT_STYLE,
 ) -> tuple[RecordedRun, dict[str, Any], Path]:
     """Metrics, figures and report.md of one bag; each observer gain g adds the estimate that
-    K0 = g I would have given on the recorded twist and applied thrust (offline re-run)."""
+    K0 = g I would have given on the recorded twist and applied thrust (offline re-run).
+    style: the figures' formats and dpi."""
     run = load_run(bag)
     metrics = run.metrics()
     fig_dir = out_dir / "figures"
     series = [(run.name, run.trajectory, run.eta_d)]
-    figures = all_figures(series, fig_dir, run.environment)
+    figures = all_figures(series, fig_dir, run.environment, style, run.thrusters)
     extra: list[str] = []
     if observer_gains:
         tr = run.trajectory
@@ -96,10 +100,10 @@ def analyze_bag(
         metrics["observer_reestimate"] = {}
         for g in observer_gains:
             d_hat = reestimate(run, np.diag([g, g, g]))
-            reruns.append((f"K0 = {g:g} I (offline)", tr.t, d_hat))
+            reruns.append((f"$K_0 = {g:g}\\,I$ (offline)", tr.t, d_hat))
             metrics["observer_reestimate"][f"{g:g}"] = estimate_metrics(tr.t, d_hat, tr.d_true)
         metrics["observer_recorded"] = estimate_metrics(tr.t, tr.d_hat, tr.d_true)
-        path = disturbance(series, fig_dir / "observer_reestimate.png", reruns)
+        path = disturbance(series, fig_dir / "observer_reestimate.png", reruns, style)
         figures.append(path)
         extra += [
             "## Observer re-run on the recorded data",
@@ -111,13 +115,18 @@ def analyze_bag(
     return run, metrics, write_report(run, metrics, figures, out_dir, extra)
 
 
-def compare_bags(bag_a: Path, bag_b: Path, out_dir: Path) -> tuple[dict[str, Any], Path]:
-    """Overlay two runs: the figures with both, and their metrics side by side."""
+def compare_bags(
+    bag_a: Path, bag_b: Path, out_dir: Path, style: FigureStyle = DEFAULT_STYLE
+) -> tuple[dict[str, Any], Path]:
+    """Overlay two runs: the figures with both (A in one colour, B in another, on every
+    panel), and their metrics side by side."""
     runs = [load_run(bag_a), load_run(bag_b)]
     labels = [f"A: {runs[0].name}", f"B: {runs[1].name}"]
     figures = all_figures(
         [(lab, r.trajectory, r.eta_d) for lab, r in zip(labels, runs, strict=True)],
         out_dir / "figures",
+        style=style,
+        thrusters=runs[0].thrusters,
     )
     metrics = {"A": runs[0].metrics(), "B": runs[1].metrics()}
     lines = [

@@ -19,6 +19,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message
 
 from dp_common.arrays import FloatArray
+from dp_common.thrusters import Thruster
 from dp_common.vessel import VesselModel
 from dp_control.params import CONTROLLER
 from dp_hil.analysis.metrics import compute_metrics
@@ -53,6 +54,11 @@ class RecordedRun:
     def model(self) -> VesselModel:
         s = OBSERVER.settings(self.params.get("observer"))
         return s.config.model if s.config is not None else VesselModel()
+
+    @property
+    def thrusters(self) -> tuple[Thruster, ...]:
+        """The vessel's thrusters with their physical limits (the plant's parameters)."""
+        return tuple(PLANT.settings(self.params.get("plant")).config.thrusters)
 
     @property
     def environment(self) -> Weather:

@@ -153,13 +153,10 @@ def capability(
 
 
 def polar_plot(results: dict[str, list[dict[str, Any]]], path: Path, title: str) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot, no backend chosen (dp_hil.analysis.figures)
     from matplotlib.projections.polar import PolarAxes
 
-    fig = plt.figure(figsize=(7, 7))
+    fig = Figure(figsize=(7, 7), layout="constrained")
     ax = cast(PolarAxes, fig.add_subplot(projection="polar"))
     ax.set_theta_zero_location("N")
     ax.set_theta_direction(-1)  # clockwise, as a compass: 90 deg = from starboard
@@ -170,9 +167,7 @@ def polar_plot(results: dict[str, list[dict[str, Any]]], path: Path, title: str)
     ax.set_title(title, fontsize=10)
     ax.set_rlabel_position(135)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.12), fontsize="small")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=150)
     return path
 
 

@@ -109,24 +109,20 @@ def markdown(summary: dict[str, dict[str, Any]]) -> str:
 
 def box_plots(summary: dict[str, dict[str, Any]], out_dir: Path) -> list[Path]:
     """One figure per metric: a box per group (the seeds' spread)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot, no backend chosen (dp_hil.analysis.figures)
 
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     names = list(summary)
     for k, title, f in METRICS:
-        fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(names) + 2.0), 5.0))
+        fig = Figure(figsize=(max(6.0, 0.6 * len(names) + 2.0), 5.0), layout="constrained")
+        ax = fig.subplots()
         data = [np.asarray(summary[n]["values"][k], float) * f for n in names]
         ax.boxplot([d if d.size else [np.nan] for d in data], showmeans=True)
         ax.set_xticks(range(1, len(names) + 1), names, rotation=60, ha="right", fontsize=7)
         ax.set_ylabel(title)
         ax.grid(True, axis="y", alpha=0.3)
-        fig.tight_layout()
         path = out_dir / f"box_{k}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        fig.savefig(path, dpi=150)
         paths.append(path)
     return paths
