@@ -66,18 +66,22 @@ def _link_spec(text: str) -> Any:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+FAILED_MARK = "FAILED.txt"  # in a run's folder: the run did not finish, and why
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from dp_hil.graph.launcher import RunError, run_graph
+    from dp_hil.graph.launcher import RunError, default_out_dir, run_graph
 
     scn = _load(args)
     if args.link is not None and args.split is None:
         print("dp-hil run: error: --link needs --split netns (two hosts)", file=sys.stderr)
         return 2
+    out = args.out or default_out_dir(scn, args.mode)
     try:
         result = run_graph(
             scn,
             mode=args.mode,
-            out_dir=args.out,
+            out_dir=out,
             domain_id=args.domain_id,
             namespace=args.namespace,
             progress=None if args.quiet else sys.stderr,
@@ -93,6 +97,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     except RunError as exc:
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
+        if out.is_dir():  # what the run left (logs, a partial bag) is kept, marked as failed
+            (out / FAILED_MARK).write_text(f"dp-hil run did not finish:\n{exc}\n")
+            print(f"dp-hil run: the partial run in {out} is marked {FAILED_MARK}", file=sys.stderr)
         return 1
     graph = result.metrics["graph"]
     stream = sys.stderr if args.json else sys.stdout
@@ -455,6 +462,9 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         if missing:
             raise ValueError(f"--laws: unknown {missing}; rows: {[n for n, _ in scenarios]}")
         scenarios = [(n, s) for n, s in scenarios if n in wanted]
+    from dp_hil.progress import Progress
+
+    bar = Progress(len(scenarios) * len(runners), 0, sys.stderr, "baselines", "runs")
     for law, scn in scenarios:
         scn = scn.with_timing(args.duration, args.rate_hz)
         for h, runner in runners.items():
@@ -462,9 +472,10 @@ def cmd_baselines(args: argparse.Namespace) -> int:
                 rows.append((law, h, runner(scn)))
             except RunError as exc:
                 failed.append(f"{law} ({h})")
-                print(f"  FAILED {law} ({h}): {exc}", file=sys.stderr, flush=True)
+                print(f"\n  FAILED {law} ({h}): {exc}", file=sys.stderr, flush=True)
+                bar.update(f"{law} ({h})", False)
                 continue
-            print(f"  done {law} ({h})", file=sys.stderr, flush=True)
+            bar.update(f"{law} ({h})", True)
     text = table(rows)
     print(text)
     out.mkdir(parents=True, exist_ok=True)
@@ -522,18 +533,22 @@ def cmd_variants(args: argparse.Namespace) -> int:
         else run_in_process
     )
     from dp_hil.graph.launcher import RunError
+    from dp_hil.progress import Progress
 
     rows = []
     failed = []
-    for name, scn in variant_scenarios(Path(args.scenario)):
+    variants = variant_scenarios(Path(args.scenario))
+    bar = Progress(len(variants), 0, sys.stderr, "variants", "variants")
+    for name, scn in variants:
         scn = scn.with_timing(args.duration, None)
         try:
             rows.append((name, runner(scn)))
         except RunError as exc:
             failed.append(name)
-            print(f"  FAILED {name}: {exc}", file=sys.stderr, flush=True)
+            print(f"\n  FAILED {name}: {exc}", file=sys.stderr, flush=True)
+            bar.update(name, False)
             continue
-        print(f"  done {name}", file=sys.stderr, flush=True)
+        bar.update(name, True)
     text = table(rows)
     print(text)
     if args.out is not None:
@@ -608,10 +623,22 @@ def domain_id(text: str) -> int:
     return value
 
 
+SCENARIO_HELP = "a scenario file (config/scenarios/*.yaml)"
+DOMAIN_HELP = "ROS_DOMAIN_ID of the processes (0-232; default: $ROS_DOMAIN_ID or 0)"
+
+
+def _described(sub: Any) -> None:
+    """Every subcommand's -h starts with what it does (its one-line help)."""
+    for name, parser in sub.choices.items():
+        if not parser.description:
+            helps = {a.dest: a.help for a in sub._choices_actions}
+            parser.description = helps.get(name)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dp-hil", description=__doc__)
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p_sim = sub.add_parser("simulate", help="run a scenario in one process (no ROS)")
     _timing_args(p_sim)
     p_sim.set_defaults(func=cmd_simulate)
@@ -704,9 +731,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_figure_options(p_run)
     p_run.set_defaults(func=cmd_run)
     p_ana = sub.add_parser("analyze", help="metrics, the paper's figures and report.md of a bag")
-    p_ana.add_argument("bag", type=Path)
+    p_ana.add_argument("bag", type=Path, help="a rosbag2 bag directory (MCAP or sqlite3) or .mcap")
     p_ana.add_argument("--out", type=Path, default=None, help="default: beside the bag")
-    p_ana.add_argument("--json", action="store_true")
+    p_ana.add_argument("--json", action="store_true", help="print the metrics JSON on stdout")
     p_ana.add_argument(
         "--observer-gain",
         type=float,
@@ -717,21 +744,25 @@ def build_parser() -> argparse.ArgumentParser:
     add_figure_options(p_ana)
     p_ana.set_defaults(func=cmd_analyze)
     p_cmp = sub.add_parser("compare", help="overlay two recorded runs")
-    p_cmp.add_argument("bag_a", type=Path)
-    p_cmp.add_argument("bag_b", type=Path)
+    p_cmp.add_argument("bag_a", type=Path, help="run A's bag (its colour on every panel)")
+    p_cmp.add_argument("bag_b", type=Path, help="run B's bag")
     p_cmp.add_argument("--out", type=Path, default=None, help="default: ./compare")
     add_figure_options(p_cmp)
     p_cmp.set_defaults(func=cmd_compare)
     p_bag = sub.add_parser("bag", help="bag tools: info, repair (a killed recorder's bag)")
-    p_bag.add_argument("action", choices=("info", "repair"))
-    p_bag.add_argument("bag", type=Path)
+    p_bag.add_argument(
+        "action",
+        choices=("info", "repair"),
+        help="info: topics, counts, complete or not; repair: complete a killed recorder's bag",
+    )
+    p_bag.add_argument("bag", type=Path, help="the bag directory")
     p_bag.set_defaults(func=cmd_bag)
     p_rep = sub.add_parser("replay", help="republish a bag with its recorded timing")
-    p_rep.add_argument("bag", type=Path)
+    p_rep.add_argument("bag", type=Path, help="the bag directory (MCAP or sqlite3)")
     p_rep.add_argument("--rate", type=float, default=1.0, help="time scale (2 = twice as fast)")
     p_rep.add_argument("--topics", nargs="+", default=[], help="only these topics")
     p_rep.add_argument("--clock", action="store_true", help="publish /clock from the bag time")
-    p_rep.add_argument("--domain-id", type=domain_id, default=None)
+    p_rep.add_argument("--domain-id", type=domain_id, default=None, help=DOMAIN_HELP)
     p_rep.add_argument(
         "--wait-subscribers",
         type=int,
@@ -740,15 +771,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_rep.set_defaults(func=cmd_replay)
     p_fea = sub.add_parser("feasibility", help="can the thrusters hold the steady disturbance?")
-    p_fea.add_argument("scenario")
+    p_fea.add_argument("scenario", help=SCENARIO_HELP)
     p_fea.add_argument("--strict", action="store_true", help="exit 1 when infeasible")
     p_fea.set_defaults(func=cmd_feasibility)
     p_var = sub.add_parser("variants", help="allocation x observer variants table of a scenario")
-    p_var.add_argument("scenario")
+    p_var.add_argument("scenario", help=SCENARIO_HELP)
     p_var.add_argument("--graph", action="store_true", help="through the node graph (lockstep)")
-    p_var.add_argument("--duration", type=float, default=None)
-    p_var.add_argument("--domain-id", type=domain_id, default=None)
-    p_var.add_argument("--out", type=Path, default=None)
+    p_var.add_argument("--duration", type=float, default=None, help="override duration_s [s]")
+    p_var.add_argument("--domain-id", type=domain_id, default=None, help=DOMAIN_HELP)
+    p_var.add_argument(
+        "--out", type=Path, default=None, help="write variants.md, .json here (--graph: the bags)"
+    )
     p_var.set_defaults(func=cmd_variants)
     p_camp = sub.add_parser(
         "campaign", help="a grid of cells on Dask (embedded cluster or --scheduler), resumable"
@@ -768,7 +801,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=16,
         help="cells of a group (alike but the seed) per ensemble task (default 16; 1: one by one)",
     )
-    p_camp.add_argument("--domain-id", type=domain_id, default=None)
+    p_camp.add_argument("--domain-id", type=domain_id, default=None, help=DOMAIN_HELP)
     p_camp.add_argument(
         "--connect-timeout", type=float, default=10.0, help="to reach --scheduler [s]"
     )
@@ -778,24 +811,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_cap.add_argument("scenario", help="the vessel, sensors, limits (e.g. sea_moderate.yaml)")
     p_cap.add_argument("--law", action="append", default=None, help="a baselines row; repeatable")
-    p_cap.add_argument("--step-deg", type=float, default=15.0)
+    p_cap.add_argument("--step-deg", type=float, default=15.0, help="direction step [deg]")
     p_cap.add_argument("--max-wind", type=float, default=30.0, help="[m/s] full scale")
     p_cap.add_argument("--steps", type=int, default=6, help="bisection steps")
     p_cap.add_argument("--duration", type=float, default=60.0, help="per run [s] model scale")
-    p_cap.add_argument("--rate-hz", type=float, default=20.0)
+    p_cap.add_argument("--rate-hz", type=float, default=20.0, help="sample rate of each run [Hz]")
     p_cap.add_argument("--position-m", type=float, default=0.05, help="tolerance, model scale")
-    p_cap.add_argument("--heading-deg", type=float, default=3.0)
-    p_cap.add_argument("--settle-s", type=float, default=10.0)
-    p_cap.add_argument("--workers", type=int, default=None)
-    p_cap.add_argument("--scheduler", default=None)
-    p_cap.add_argument("--connect-timeout", type=float, default=10.0)
-    p_cap.add_argument("--out", type=Path, default=None)
+    p_cap.add_argument("--heading-deg", type=float, default=3.0, help="heading tolerance [deg]")
+    p_cap.add_argument(
+        "--settle-s", type=float, default=10.0, help="the tolerances apply after this [s]"
+    )
+    p_cap.add_argument(
+        "--workers", type=int, default=None, help="embedded Dask workers (default: cores)"
+    )
+    p_cap.add_argument("--scheduler", default=None, help="tcp://HOST:8786 of a Dask cluster")
+    p_cap.add_argument(
+        "--connect-timeout", type=float, default=10.0, help="to reach --scheduler [s]"
+    )
+    p_cap.add_argument(
+        "--out", type=Path, default=None, help="capability.png, .md, .json (default runs/...)"
+    )
     p_cap.set_defaults(func=cmd_capability)
     p_base = sub.add_parser(
         "baselines",
         help="backstepping+observer / without wave filter / without observer / PID on a scenario",
     )
-    p_base.add_argument("scenario")
+    p_base.add_argument("scenario", help=SCENARIO_HELP)
     p_base.add_argument(
         "--runs",
         default="simulate",
@@ -805,10 +846,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--laws", default=None, help="comma-separated subset of the rows (default: all)"
     )
     p_base.add_argument("--rate-hz", type=float, default=None, help="override rate_hz [Hz]")
-    p_base.add_argument("--duration", type=float, default=None)
-    p_base.add_argument("--domain-id", type=domain_id, default=None)
+    p_base.add_argument("--duration", type=float, default=None, help="override duration_s [s]")
+    p_base.add_argument("--domain-id", type=domain_id, default=None, help=DOMAIN_HELP)
     p_base.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority (realtime)")
-    p_base.add_argument("--out", type=Path, default=None)
+    p_base.add_argument("--out", type=Path, default=None, help="write the table and the runs here")
     p_base.set_defaults(func=cmd_baselines)
     p_ens = sub.add_parser(
         "bench-ensemble",
@@ -870,8 +911,13 @@ def build_parser() -> argparse.ArgumentParser:
     p_key.add_argument("directory", type=Path, help="new directory for the keystore")
     p_key.set_defaults(func=cmd_keystore)
     p_par = sub.add_parser("params", help="write the nodes' --params-file for a scenario")
-    p_par.add_argument("scenario")
-    p_par.add_argument("--mode", choices=("lockstep", "realtime"), default="realtime")
+    p_par.add_argument("scenario", help=SCENARIO_HELP)
+    p_par.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="realtime",
+        help="realtime (default) or lockstep (the nodes get use_sim_time)",
+    )
     p_par.add_argument("--namespace", default="/**", help="node namespace pattern (default /**)")
     p_par.add_argument(
         "--duration",
@@ -879,9 +925,10 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="run length [s] (default the scenario's); 0: the plant steps until stopped",
     )
-    p_par.add_argument("--rate-hz", type=float, default=None)
+    p_par.add_argument("--rate-hz", type=float, default=None, help="override rate_hz [Hz]")
     p_par.add_argument("--out", type=Path, default=None, help="file to write (default stdout)")
     p_par.set_defaults(func=cmd_params)
+    _described(sub)
     return parser
 
 

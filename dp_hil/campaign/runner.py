@@ -20,6 +20,7 @@ from typing import Any, TextIO
 
 from dp_hil.campaign.cell import run_batch, run_cell
 from dp_hil.campaign.spec import Campaign, Cell
+from dp_hil.progress import Progress
 
 
 @dataclass
@@ -53,38 +54,6 @@ def store(out: Path, cell: Cell, result: dict[str, Any]) -> dict[str, Any]:
     tmp.write_text(json.dumps(record, indent=1) + "\n")
     tmp.replace(path)
     return record
-
-
-class Progress:
-    """cells done / total and the ETA: one rewritten line on a terminal, plain lines else."""
-
-    def __init__(self, total: int, done: int, stream: TextIO) -> None:
-        self.total, self.done, self.stream = total, done, stream
-        self.tty = stream.isatty()
-        self.start, self.first, self._last = time.monotonic(), done, 0.0
-
-    def update(self, label: str, ok: bool, count: int = 1) -> None:
-        """count cells done (a batch), ok: all of them succeeded."""
-        self.done += count
-        now = time.monotonic()
-        rate = (self.done - self.first) / max(now - self.start, 1e-9)
-        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
-        status = "" if ok else " FAILED"
-        if self.tty:
-            width = 30
-            filled = int(width * self.done / self.total)
-            self.stream.write(
-                f"\r[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} cells, "
-                f"ETA {eta:5.0f} s{status}   "
-            )
-            if self.done == self.total:
-                self.stream.write("\n")
-        elif not ok or now - self._last > 5.0 or self.done == self.total:
-            self._last = now
-            self.stream.write(
-                f"campaign: {self.done}/{self.total} cells, ETA {eta:.0f} s ({label}{status})\n"
-            )
-        self.stream.flush()
 
 
 def client_for(scheduler: str | None, workers: int | None, timeout_s: float = 10.0) -> Any:
@@ -151,7 +120,9 @@ def run_campaign(
             outcome.stored[cell.key] = record
             outcome.reused.append(cell.key)
     unique = {c.key: c for c in todo}  # two identical cells are one computation
-    bar = Progress(len(campaign.cells), len(campaign.cells) - len(todo), progress or sys.stderr)
+    bar = Progress(
+        len(campaign.cells), len(campaign.cells) - len(todo), progress or sys.stderr, "campaign"
+    )
     if progress is not None:
         progress.write(
             f"campaign {campaign.name}: {len(campaign.cells)} cells, {len(outcome.reused)} stored, "

@@ -1,0 +1,68 @@
+"""The dp-hil command: every subcommand and argument described, input checked with a clear
+message, a failed run marked as such."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dp_hil.cli import FAILED_MARK, build_parser
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "config" / "scenarios" / "paper.yaml"
+
+
+def _dp_hil(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "dp_hil", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout)
+
+
+def test_every_subcommand_and_argument_says_what_it_is() -> None:
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert len(sub.choices) >= 15
+    for name, parser in sub.choices.items():
+        assert parser.description, name
+        for action in parser._actions:
+            if not isinstance(action, argparse._HelpAction):
+                assert action.help, f"dp-hil {name} {action.dest}"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("run", str(PAPER), "--domain-id", "300"), "ROS domain ids are 0-232"),
+        (("run", str(PAPER), "--namespace", "/9bad"), "namespace '/9bad' is not a ROS namespace"),
+        (("analyze", "/nonexistent/bag", "--format", "gif"), "figure formats must be among"),
+        (("run", str(PAPER), "--foxglove", "70000"), "foxglove port must be 0-65535"),
+    ],
+)
+def test_bad_input_is_one_clear_line_and_exit_2(args: tuple[str, ...], message: str) -> None:
+    out = _dp_hil(*args)
+    assert out.returncode == 2, out.stderr
+    assert message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_version() -> None:
+    out = _dp_hil("--version")
+    assert out.returncode == 0 and out.stdout.startswith("dp-hil ")
+
+
+@pytest.mark.graph
+def test_a_failed_run_keeps_its_logs_and_is_marked(tmp_path: Path) -> None:
+    # the recorder refuses a bag directory that is not empty: the run fails at bring-up
+    out = tmp_path / "run"
+    (out / "bag").mkdir(parents=True)
+    (out / "bag" / "someone_elses.mcap").write_bytes(b"keep me")
+    cmd = [sys.executable, "-m", "dp_hil", "run", str(PAPER), "--duration", "1", "--out", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 1
+    assert "recorder refused to configure" in done.stderr
+    assert f"marked {FAILED_MARK}" in done.stderr
+    mark = (out / FAILED_MARK).read_text()
+    assert "did not finish" in mark and "recorder" in mark
+    assert (out / "logs" / "recorder.log").is_file()
+    assert (out / "bag" / "someone_elses.mcap").read_bytes() == b"keep me"  # never overwritten
