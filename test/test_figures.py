@@ -61,3 +61,24 @@ def test_fig4_draws_each_thrusters_limit(tmp_path: Path) -> None:
 def test_a_bad_style_is_refused_with_what_is_wrong(formats: tuple[str, ...], dpi: int) -> None:
     with pytest.raises(ValueError, match="figure"):
         FigureStyle(formats=formats, dpi=dpi)
+
+
+def test_the_api_example_runs_and_names_every_column_with_its_unit(tmp_path: Path) -> None:
+    import dp_hil
+
+    scn = dp_hil.load_scenario(ROOT / "config" / "scenarios" / "paper.yaml")
+    traj = dp_hil.simulate(scn.with_timing(duration_s=1.0))
+    columns = traj.columns()
+    assert columns["x"][0] == "m" and columns["r"][0] == "rad/s" and columns["d_hat_N"][0] == "N m"
+    assert {f"T_{n}" for n in traj.thruster_names} <= columns.keys()
+    np.testing.assert_array_equal(columns["psi_hat"][1], traj.eta_hat[:, 2])
+    assert len(columns["tau_X"][1]) == len(columns["t"][1]) - 1  # per period
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "paper_api.py"), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "settled after 22.04 s" in out.stdout and "d_hat_X  final  1.000000 N" in out.stdout
+    assert (tmp_path / "figures" / "fig4_forces.pdf").read_bytes().startswith(b"%PDF")

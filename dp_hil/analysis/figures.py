@@ -402,7 +402,10 @@ def all_figures(
     ]
     if any(seen):
         paths.append(sea(series, out_dir / "sea.png", weather.waves, weather.froude, style))
-    if any(not np.array_equal(tr.eta_hat, tr.eta, equal_nan=True) for _, tr, _ in series):
+    if any(
+        not np.allclose(tr.eta_hat, tr.eta, rtol=0.0, atol=1e-9, equal_nan=True)
+        for _, tr, _ in series
+    ):
         paths.append(estimate(series, out_dir / "estimate.png", style))
     return paths
 

@@ -65,6 +65,39 @@ class Trajectory:
                 out[name] = math.inf
         return out
 
+    def columns(self) -> dict[str, tuple[str, FloatArray]]:
+        """Every signal as one named column with its unit: {name: (unit, values)}.
+
+        Per state sample k = 0..N: t [s]; x, y [m] and psi [rad] (eta, world_ned); u, v [m/s]
+        and r [rad/s] (nu, base_link_frd); x_hat .. r_hat (the estimate); d_hat_X, d_hat_Y
+        [N], d_hat_N [N m]. Per period k = 0..N-1 (one shorter): tau_X, tau_Y, tau_N (the
+        demand), tau_applied_X .. _N, d_X .. d_N (the true disturbance) and per thruster
+        T_<name> (commanded) and T_applied_<name> [N]. Environment parts are in
+        `environment` (dp_plant.environment.PART_NAMES)."""
+        out: dict[str, tuple[str, FloatArray]] = {"t": ("s", self.t)}
+        pose = (("x", "m"), ("y", "m"), ("psi", "rad"))
+        twist = (("u", "m/s"), ("v", "m/s"), ("r", "rad/s"))
+        for (name, unit), i in zip(pose, range(3), strict=True):
+            out[name] = (unit, self.eta[:, i])
+        for (name, unit), i in zip(twist, range(3), strict=True):
+            out[name] = (unit, self.nu[:, i])
+        for (name, unit), i in zip((*pose, *twist), range(6), strict=True):
+            source = self.eta_hat if i < 3 else self.nu_hat
+            out[f"{name}_hat"] = (unit, source[:, i % 3])
+        forces = (("X", "N"), ("Y", "N"), ("N", "N m"))
+        for prefix, source in (
+            ("d_hat", self.d_hat),
+            ("tau", self.tau_cmd),
+            ("tau_applied", self.tau_applied),
+            ("d", self.d_true),
+        ):
+            for (axis, unit), i in zip(forces, range(3), strict=True):
+                out[f"{prefix}_{axis}"] = (unit, source[:, i])
+        for j, name in enumerate(self.thruster_names):
+            out[f"T_{name}"] = ("N", self.u_cmd[:, j])
+            out[f"T_applied_{name}"] = ("N", self.u_applied[:, j])
+        return out
+
     def save_npz(self, path: str) -> None:
         np.savez(
             path,
