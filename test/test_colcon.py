@@ -45,6 +45,8 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
         [
             str(COLCON),
             "build",
+            "--packages-select",  # colcon-package-selection (pinned), as the README's build
+            "dp_hil",
             "--base-paths",
             "src",
             "--build-base",
@@ -65,7 +67,7 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_colcon_install_has_the_ros2_run_layout(install: Path) -> None:
     lib = install / "dp_hil" / "lib" / "dp_hil"
-    for exe in (*NODE_MODULES, "recorder", "dp-hil"):
+    for exe in (*NODE_MODULES, "recorder", "lifecycle_manager", "foxglove", "dp-hil"):
         assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), exe
     share = install / "dp_hil" / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "dp_hil").is_file()
@@ -73,6 +75,8 @@ def test_colcon_install_has_the_ros2_run_layout(install: Path) -> None:
     assert (share / "dp_hil" / "launch" / "dp_hil.launch.py").is_file()
     assert (share / "dp_hil" / "config" / "dp_hil.params.yaml").is_file()
     assert (share / "dp_hil" / "config" / "scenarios" / "paper.yaml").is_file()
+    assert (share / "dp_hil" / "config" / "foxglove" / "dp_hil.json").is_file()
+    assert not (install / "dp_hil" / "bin").exists()  # nothing under generic names on PATH
 
 
 def test_installed_executable_starts_and_answers(
@@ -133,3 +137,26 @@ def test_installed_executable_starts_and_answers(
     finally:
         codes = stop_nodes([proc])
     assert codes == {"allocator": 0}, proc.log_path.read_text()
+
+
+def test_a_pip_wheel_puts_only_dp_hil_on_path_and_names_its_dependencies(tmp_path: Path) -> None:
+    import zipfile
+
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "runs", "build*"))
+    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q"]
+    out = subprocess.run(
+        [*cmd, "-w", str(tmp_path / "dist"), str(src)], capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    (wheel,) = (tmp_path / "dist").glob("dp_hil-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        info = next(n for n in z.namelist() if n.endswith(".dist-info/entry_points.txt"))
+        scripts = z.read(info).decode()
+        meta = z.read(info.replace("entry_points.txt", "METADATA")).decode()
+    assert "dp-hil = dp_hil.cli:main" in scripts
+    for generic in ("plant", "observer", "controller", "allocator", "recorder", "foxglove"):
+        assert f"\n{generic} =" not in scripts, generic
+    for dep in ("numpy", "PyYAML", "mcap", "rosbags", "matplotlib"):
+        assert f"Requires-Dist: {dep}" in meta, dep
+    assert "ros-jazzy-rclpy" in meta and 'extra == "ros"' in meta
