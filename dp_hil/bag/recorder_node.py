@@ -55,6 +55,7 @@ DRAIN_MAX_S = 5.0
 # log_time stamp: a stamp this far from the run's (a wall-clock stamp in a sim-time run) is on
 # another clock and is logged at the run's newest stamp
 OTHER_CLOCK_NS = 3600 * 1_000_000_000
+HOLD_MAX = 20_000  # log_time stamp: messages held for the first /clock at most
 TAKE_PERIOD_S = 0.02  # 50 takes/s: ~70 messages per topic per take at 250 samples/s
 
 
@@ -99,6 +100,7 @@ class RecorderNode(DpNode[RecorderSettings]):
         self._stamped: set[str] = set()  # recorded topics whose messages start with a stamp
         self._sim_ns: int | None = None  # the clock's newest time (log_time stamp)
         self._held: list[tuple[int, int, str, bytes]] = []  # before the first /clock
+        self._clockless = False  # log_time stamp without a /clock: receive times after all
 
     def configure(self) -> None:
         s = self.settings
@@ -226,12 +228,24 @@ class RecorderNode(DpNode[RecorderSettings]):
         What comes before the first /clock waits for it (the run's time is unknown until
         then); at the end, without any clock, it is logged at its receive time."""
         assert self._bag is not None
+        if self._clockless:
+            self._bag.write(topic, data, received, source)
+            return
         if topic == CLOCK:
             stamp = leading_stamp_ns(data)
             if stamp is not None:
                 self._sim_ns = stamp if self._sim_ns is None else max(self._sim_ns, stamp)
         if self._sim_ns is None:
-            self._held.append((received, source, topic, data))
+            if len(self._held) < HOLD_MAX:
+                self._held.append((received, source, topic, data))
+                return
+            self.log.warning(  # no /clock (not a lockstep graph): fall back to receive times
+                f"log_time stamp: no /clock in {HOLD_MAX} messages; logging at receive times"
+            )
+            self._clockless = True
+            for late in [*self._held, (received, source, topic, data)]:
+                self._bag.write(late[2], late[3], late[0], late[1])
+            self._held = []
             return
         held, self._held = self._held, []
         for _, sent, name, cdr in [*held, (received, source, topic, data)]:

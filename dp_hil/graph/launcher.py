@@ -343,11 +343,13 @@ class RunResult:
 _NAME_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
-def namespace_problem(namespace: str) -> None:
+def check_namespace(namespace: str) -> None:
     """A ValueError naming what is wrong with a ROS namespace (/cs2, /fleet/vessel_1)."""
     tokens = namespace.strip("/").split("/") if namespace.strip("/") else []
     bad = [t for t in tokens if not _NAME_TOKEN.fullmatch(t)]
-    if not tokens or bad or "//" in namespace:
+    if not tokens:
+        raise ValueError(f"namespace {namespace!r}: the graph needs one below / (e.g. /cs2)")
+    if bad or "//" in namespace:
         raise ValueError(
             f"namespace {namespace!r} is not a ROS namespace: tokens of letters, digits and _ "
             f"that do not start with a digit, separated by / (e.g. /cs2)"
@@ -415,7 +417,7 @@ def run_graph(
         raise ValueError("a link setting needs split='netns' (--split netns)")
     if sensor_qos not in SENSOR_QOS:
         raise ValueError(f"sensor_qos must be one of {list(SENSOR_QOS)}, got {sensor_qos!r}")
-    namespace_problem(namespace)
+    check_namespace(namespace)
     if foxglove_port is not None and not 0 <= foxglove_port <= 65535:
         raise ValueError(f"foxglove port must be 0-65535, got {foxglove_port}")
     args = dict(locals())

@@ -92,6 +92,7 @@ from dp_hil.ros.topics import (
 
 T = TypeVar("T")
 UNCONFIGURED_HINT_S = 5.0  # a node still unconfigured this long after start says how to proceed
+ONCE_WINDOW_S = 1.0  # a topic read twice: the same message through both readers within this
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -167,7 +168,8 @@ class DpNode(LifecycleNode, Generic[T]):
         self._rejection_kinds: dict[str, str] = {}  # topic -> the last reason's kind
         self._sources: dict[str, _Source] = {}  # chain input -> its expected publisher
         self._checked: dict[str, Callable[[Any], None]] = {}  # topic -> callback behind checks
-        self._last_message: dict[str, bytes] = {}  # topic with two readers -> its last message
+        # a topic with two readers -> (monotonic time, CDR) of the messages taken lately
+        self._recent_messages: dict[str, list[tuple[float, bytes]]] = {}
         self._stranger_events = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -214,18 +216,14 @@ class DpNode(LifecycleNode, Generic[T]):
         values are not (its stamp still marks a sample; the values must not be used). qos: a
         profile other than the table's (a second reader of the topic); quiet_incompatible: a
         publisher this reader cannot match is logged at debug level, not as a warning. once: the
-        topic has two readers (both once=True); a message equal byte for byte to the last one
-        either took is the same message through the other reader and is dropped."""
+        topic has two readers (both once=True); a message both deliver is taken once."""
         row = BY_NAME[topic]
 
         def checked(msg: Any) -> None:
             if source is not None and not self._trusted(source):
                 return
-            if once:
-                data = serialize_message(msg)
-                if data == self._last_message.get(topic):
-                    return
-                self._last_message[topic] = data
+            if once and self._seen_through_the_other_reader(topic, serialize_message(msg)):
+                return
             window = float(getattr(self.settings, "input_stamp_window_s", 0.0))
             now = self.now_ns() if window > 0.0 and stamp_window else None
             reason = header_problem(msg, now or 0, window if now is not None else 0.0)
@@ -261,6 +259,17 @@ class DpNode(LifecycleNode, Generic[T]):
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
         return sub
+
+    def _seen_through_the_other_reader(self, topic: str, data: bytes) -> bool:
+        """A topic read twice (once=True): the message equal byte for byte to one taken within
+        ONCE_WINDOW_S is the same message through the other reader (a later resend of the same
+        value is taken again)."""
+        now = time.monotonic()
+        taken = self._recent_messages.get(topic, [])
+        recent = [(t, d) for t, d in taken if now - t < ONCE_WINDOW_S]
+        seen = any(d == data for _, d in recent)
+        self._recent_messages[topic] = recent if seen else [*recent, (now, data)]
+        return seen
 
     def _debug_incompatible(self, topic: str) -> SubscriptionEventCallbacks:
         def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
@@ -418,7 +427,7 @@ class DpNode(LifecycleNode, Generic[T]):
         self._links.clear()
         self._sources.clear()
         self._checked.clear()
-        self._last_message.clear()
+        self._recent_messages.clear()
         self._inputs.clear()
 
     def lifecycle_state(self) -> str:
