@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 from collections.abc import Sequence
@@ -76,6 +77,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.link is not None and args.split is None:
         print("dp-hil run: error: --link needs --split netns (two hosts)", file=sys.stderr)
         return 2
+    if args.foxglove is not None and importlib.util.find_spec("foxglove") is None:
+        raise ValueError("--foxglove needs the Foxglove SDK: pip install foxglove-sdk")
     out = args.out or default_out_dir(scn, args.mode)
     try:
         result = run_graph(
@@ -953,6 +956,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         reason = exc.strerror or type(exc).__name__
         print(f"dp-hil {args.command}: error: {where}: {reason}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:  # `pip install .` without ROS: simulate works, not this
+        top = (exc.name or "").split(".")[0]
+        if top not in ROS_MODULES and not top.endswith(("_msgs", "_interfaces")):
+            raise
+        print(
+            f"dp-hil {args.command}: error: needs ROS 2 Jazzy ({top} is not installed): "
+            "`pip install dp_hil[ros]` (the Jazzy wheels), or source a ROS 2 Jazzy install",
+            file=sys.stderr,
+        )
+        return 2
+
+
+ROS_MODULES = ("rclpy", "rosidl_runtime_py", "rpyutils", "ament_index_python")
 
 
 if __name__ == "__main__":
