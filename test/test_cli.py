@@ -66,3 +66,15 @@ def test_a_failed_run_keeps_its_logs_and_is_marked(tmp_path: Path) -> None:
     assert "did not finish" in mark and "recorder" in mark
     assert (out / "logs" / "recorder.log").is_file()
     assert (out / "bag" / "someone_elses.mcap").read_bytes() == b"keep me"  # never overwritten
+
+
+def test_without_ros_a_ros_command_says_what_to_install() -> None:
+    # as after `pip install .` without the [ros] extra: rclpy cannot be imported
+    code = (
+        "import sys; sys.modules['rclpy'] = None; from dp_hil.cli import main; "
+        f"sys.exit(main(['run', {str(PAPER)!r}, '--duration', '1']))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2
+    assert "needs ROS 2 Jazzy (rclpy is not installed)" in out.stderr
+    assert "pip install dp_hil[ros]" in out.stderr and "Traceback" not in out.stderr
