@@ -12,6 +12,9 @@ Arguments (`ros2 launch dp_hil dp_hil.launch.py --show-args`):
   foxglove:=false       true: also serve the Foxglove live view (dp_hil.viz.foxglove_node;
                         needs foxglove-sdk) on ws://127.0.0.1:<foxglove_port>
   foxglove_port:=8765
+  rt_priority:=auto     SCHED_FIFO priority of the four nodes: auto = 10 in realtime (as
+                        `dp-hil run`; a `ros2` command starting beside them on a small machine
+                        no longer stalls the loop), 0 in lockstep; 0 = normal scheduling
 
 Starts the same four node executables as `dp-hil run`, with the same parameter file the
 launcher would write for the paper scenario (`dp-hil params config/scenarios/paper.yaml
@@ -32,9 +35,11 @@ would start over): when it dies the run is over. Every process gets dp_hil's Fas
 import os
 import time
 
+import yaml
 from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument, Shutdown
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch.conditions import IfCondition, UnlessCondition
+from launch.launch_context import LaunchContext
 from launch.launch_description import LaunchDescription
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
@@ -50,6 +55,19 @@ PARAMS_FILE = "dp_hil.params.yaml"
 RESPAWNED = ("observer", "controller", "allocator")  # the plant is never respawned
 RESPAWN_DELAY_S = 1.0
 PROFILE = "fastdds_discovery.xml"  # next to dp_hil/graph/launcher.py
+RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"  # dp_hil.ros.node.apply_rt_priority
+
+
+def lockstep(params_file: str) -> bool:
+    """Whether the params file runs the plant in lockstep (then no real-time class: the nodes
+    run flat out and would starve everything else)."""
+    with open(params_file) as f:
+        data = yaml.safe_load(f) or {}
+    return any(
+        str(name).rstrip("/").endswith("plant")
+        and (section or {}).get("ros__parameters", {}).get("mode") == "lockstep"
+        for name, section in data.items()
+    )
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -78,21 +96,27 @@ def generate_launch_description() -> LaunchDescription:
         condition=IfCondition(LaunchConfiguration("foxglove")),
     )
     waits = {"wait_for_recorder": ParameterValue(record, value_type=bool)}
-    nodes = [
-        Node(
-            package=PACKAGE,
-            executable=exe,
-            name=exe,
-            namespace=namespace,
-            parameters=[params_file, *([waits] if exe == "plant" else [])],
-            output="screen",
-            # every dp_hil process keeps DDS on this machine unless the user says otherwise
-            additional_env=local_dds,
-            respawn=exe in RESPAWNED,
-            respawn_delay=RESPAWN_DELAY_S if exe in RESPAWNED else None,
-        )
-        for exe in EXECUTABLES
-    ]
+
+    def loop_nodes(context: LaunchContext) -> list[Node]:
+        """The four nodes; in realtime with SCHED_FIFO (as `dp-hil run`), so a CPU-heavy
+        process starting beside them (a `ros2` command on 2 cores) does not stall the loop."""
+        chosen = LaunchConfiguration("rt_priority").perform(context)
+        rt = chosen if chosen != "auto" else "0" if lockstep(params_file.perform(context)) else "10"
+        return [
+            Node(
+                package=PACKAGE,
+                executable=exe,
+                name=exe,
+                namespace=namespace,
+                parameters=[params_file, *([waits] if exe == "plant" else [])],
+                output="screen",
+                # every dp_hil process keeps DDS on this machine unless the user says otherwise
+                additional_env={**local_dds, RT_PRIORITY_ENV: rt},
+                respawn=exe in RESPAWNED,
+                respawn_delay=RESPAWN_DELAY_S if exe in RESPAWNED else None,
+            )
+            for exe in EXECUTABLES
+        ]
     recorder = Node(
         package=PACKAGE,
         executable=RECORDER,
@@ -143,9 +167,15 @@ def generate_launch_description() -> LaunchDescription:
             DeclareLaunchArgument(
                 "foxglove_port", default_value="8765", description="its WebSocket port"
             ),
+            DeclareLaunchArgument(
+                "rt_priority",
+                default_value="auto",
+                description="SCHED_FIFO priority of the four nodes (auto: 10 in realtime, 0 in "
+                "lockstep, from the params file; 0: normal scheduling)",
+            ),
             recorder,
             foxglove,
-            *nodes,
+            OpaqueFunction(function=loop_nodes),
             *managers,
         ]
     )
