@@ -71,12 +71,20 @@ def run_colour(i: int) -> str:
     return f"C{i % 10}"
 
 
+def _figure(size: tuple[float, float], **margins: float) -> Figure:
+    """A figure with fixed margins (a layout engine measured every label on every save: half
+    of the time spent on figures)."""
+    fig = Figure(figsize=size)
+    fig.subplots_adjust(**{"hspace": 0.15, **margins})
+    return fig
+
+
 def _columns(
     ylabels: Sequence[str], side: str, width: float = 11.0
 ) -> tuple[Figure, Sequence[Axes], Sequence[Axes]]:
     """Three rows: the whole run on the left, on the right (narrower) the same signal's
     |error| on a log scale (side "log") or its first ZOOM_S seconds (side "zoom")."""
-    fig = Figure(figsize=(width, 7), layout="constrained")
+    fig = _figure((width, 7), left=0.07, right=0.985, bottom=0.08, top=0.95, wspace=0.2)
     axes = fig.subplots(3, 2, sharex="col", width_ratios=(2.2, 1.0))
     main, extra = axes[:, 0], axes[:, 1]
     for ax, label in zip(main, ylabels, strict=True):
@@ -96,7 +104,7 @@ def _columns(
 
 
 def _three(ylabels: Sequence[str], width: float = 8.0) -> tuple[Figure, Sequence[Axes]]:
-    fig = Figure(figsize=(width, 7), layout="constrained")
+    fig = _figure((width, 7), left=0.1, right=0.98, bottom=0.08, top=0.97)
     axes = fig.subplots(3, 1, sharex=True)
     for ax, label in zip(axes, ylabels, strict=True):
         ax.set_ylabel(label)
@@ -173,7 +181,7 @@ def forces(
     limit (dotted, red): saturation at a glance."""
     names = list(series[0][1].thruster_names) if series else []
     rows = max(3, len(names))
-    fig = Figure(figsize=(15, 7), layout="constrained")
+    fig = _figure((15, 7), left=0.05, right=0.99, bottom=0.08, top=0.95, wspace=0.25, hspace=0.3)
     grid = fig.add_gridspec(rows, 3, width_ratios=(2.0, 1.0, 2.0))
     left = [fig.add_subplot(grid[r * rows // 3 : (r + 1) * rows // 3, 0]) for r in range(3)]
     zoom = [fig.add_subplot(grid[r * rows // 3 : (r + 1) * rows // 3, 1]) for r in range(3)]
@@ -225,7 +233,7 @@ def forces(
 
 
 def trajectory(series: Sequence[Series], path: Path, style: FigureStyle = DEFAULT_STYLE) -> Path:
-    fig = Figure(figsize=(7, 7), layout="constrained")
+    fig = _figure((7, 7), left=0.12, right=0.97, bottom=0.08, top=0.97)
     ax = fig.subplots()
     for i, (label, tr, eta_d) in enumerate(series):
         colour = run_colour(i)
@@ -293,7 +301,7 @@ def sea(
 ) -> Path:
     """Wave elevation spectrum (Welch, segments of ~10 peak periods) against the target at
     model scale; current speed and direction; wind speed."""
-    fig = Figure(figsize=(8, 9), layout="constrained")
+    fig = _figure((8, 9), left=0.11, right=0.97, bottom=0.06, top=0.98, hspace=0.3)
     axes = fig.subplots(3, 1)
     ax_s, ax_c, ax_w = axes
     for i, (label, tr, _) in enumerate(series):
@@ -336,7 +344,7 @@ def sea(
 def estimate(series: Sequence[Series], path: Path, style: FigureStyle = DEFAULT_STYLE) -> Path:
     """eta_hat against the true pose and its low-frequency part, nu_hat against nu, and the
     errors eta_hat - (eta - eta_w), nu_hat - nu."""
-    fig = Figure(figsize=(13, 8), layout="constrained")
+    fig = _figure((13, 8), left=0.06, right=0.99, bottom=0.07, top=0.97, wspace=0.28)
     axes = fig.subplots(3, 3, sharex=True)
     names = (
         (r"$x$ [m]", r"$u$ [m/s]"),
