@@ -52,5 +52,16 @@ def test_launch_description_builds_on_a_native_install() -> None:  # pragma: no 
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+
     description = module.generate_launch_description()
-    assert len(description.entities) == 4 + 1 + len(NODE_MODULES) + 2  # 2: managers
+    args = [e for e in description.entities if isinstance(e, DeclareLaunchArgument)]
+    names = {a.name for a in args}
+    assert names == {"namespace", "params_file", "record", "bag", "foxglove", "foxglove_port"} | {
+        "rt_priority"
+    }
+    loops = [e for e in description.entities if isinstance(e, OpaqueFunction)]
+    assert len(loops) == 1  # the four loop nodes, their real-time class from the params file
+    assert len(description.entities) == len(args) + 2 + 1 + 2  # recorder, foxglove; 2 managers
+    shipped = ROOT / "config" / str(_constants()["PARAMS_FILE"])
+    assert not module.lockstep(str(shipped))  # realtime: SCHED_FIFO 10 under rt_priority auto
