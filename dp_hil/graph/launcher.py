@@ -576,6 +576,7 @@ def _run_graph(
             # live samples only when no bag keeps them (or one closed early needs them)
             live = not record or on_disk_full == "continue"
             monitor = RunMonitor(scn, params, ns, context, live)
+            monitor_since = time.monotonic()  # in discovery from now on
             spinner.add_node(monitor)
             procs = {
                 n: start_node(n, ns, params_file, envs[n], log_dir, netns=netns_of(n))
@@ -683,7 +684,7 @@ def _run_graph(
             deadline = time.monotonic() + connect_timeout_s
             try:
                 graph.wait_for_services(deadline)
-                graph.refuse_duplicates(domain, DUPLICATE_SETTLE_S)
+                graph.refuse_duplicates(domain, DUPLICATE_SETTLE_S, monitor_since)
                 graph.configure_all(deadline)
                 monitor.publish_setpoint()
 

@@ -49,6 +49,7 @@ ANSWER_S = 2.0  # a lifecycle answer later than this was lost: look at the state
 WATCH_PERIOD_S = 1.0  # lifecycle_manager: how often it looks for restarted nodes
 # the order of activation: the control side first, the recorder, the plant (the clock) last
 ACTIVATION_ORDER = ("observer", "controller", "allocator", "recorder", "plant")
+DISCOVERY_S = 1.5  # a participant this old has seen the others on the machine (0.1-2 s here)
 
 
 class LifecycleError(RuntimeError):
@@ -86,12 +87,19 @@ class ManagedGraph:
                 raise LifecycleError(f"no lifecycle services from {missing()}")
             self._spin()
 
-    def refuse_duplicates(self, domain_id: int | str, settle_s: float) -> None:
-        """Wait settle_s for discovery, then refuse if a node name of ours is taken twice."""
+    def refuse_duplicates(
+        self, domain_id: int | str, settle_s: float, alive_since: float | None = None
+    ) -> None:
+        """Refuse if a node name of ours is taken twice: looked for during settle_s, and at
+        least until our node has been in discovery for DISCOVERY_S since alive_since (its
+        creation, monotonic): a busy machine took longer than 0.25 s to show an older graph."""
         until = time.monotonic() + settle_s
-        while time.monotonic() < until:
-            self._spin()
+        if alive_since is not None:
+            until = max(until, alive_since + DISCOVERY_S)
         taken = self.duplicates()
+        while not taken and time.monotonic() < until:
+            self._spin()
+            taken = self.duplicates()
         if taken:
             raise LifecycleError(
                 f"another dp_hil graph is running in namespace {self._node.get_namespace()} on "
