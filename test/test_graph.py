@@ -310,6 +310,9 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
                 )
             count = len(applied)
             assert spin_until(executor, lambda: len(applied) >= count + 5, 10.0)
+            # the refused graph's nodes (same names) leave discovery before this graph's
+            # services are called again: a request must not go to a server that is gone
+            assert spin_until(executor, lambda: not graph.duplicates(), 10.0), graph.duplicates()
             assert states()["plant"] == State.PRIMARY_STATE_ACTIVE
 
             for name in ("plant", "allocator", "controller", "observer"):
