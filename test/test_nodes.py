@@ -308,19 +308,24 @@ def test_lockstep_plant_steps_only_when_the_command_for_its_stamp_arrives(ros) -
     node.destroy_node()
 
 
+def _realtime_plant(ctx: Any, executor: Any, namespace: str) -> tuple[Any, Any, list[Any], Any]:
+    """A realtime plant at 20 Hz in namespace, a probe listening to thrust/applied and its
+    command publisher."""
+    node = PlantNode(
+        context=ctx,
+        namespace=namespace,
+        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, namespace)
+    return node, probe, probe.listen(WrenchStamped, "thrust/applied"), probe.commander()
+
+
 def test_realtime_plant_watchdog_zeroes_the_thrusters_without_commands_and_resumes(ros) -> None:
     """Commands stop for 10 periods: 2 periods held, from the 3rd zero thrust and ERROR on the
     diagnostics, then the first valid command resumes the loop."""
     ctx, executor = ros
-    node = PlantNode(
-        context=ctx,
-        namespace="/t_watchdog",
-        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
-    )
-    executor.add_node(node)
-    probe = Probe(ctx, executor, "/t_watchdog")
-    applied = probe.listen(WrenchStamped, "thrust/applied")
-    command = probe.commander()
+    node, probe, applied, command = _realtime_plant(ctx, executor, "/t_watchdog")
     names, u = ["stern_port", "stern_starboard", "bow"], [1.0, 1.0, 0.5]
     first: list[int] = []
     gap = range(10, 20)
@@ -363,15 +368,7 @@ def test_a_realtime_plant_whose_first_sample_is_never_answered_starts_without_it
     from dp_plant.plant_node import FIRST_COMMAND_WAIT_S
 
     ctx, executor = ros
-    node = PlantNode(
-        context=ctx,
-        namespace="/t_first",
-        parameter_overrides=_overrides(mode="realtime", rate_hz=20.0),
-    )
-    executor.add_node(node)
-    probe = Probe(ctx, executor, "/t_first")
-    applied = probe.listen(WrenchStamped, "thrust/applied")
-    command = probe.commander()
+    node, probe, applied, command = _realtime_plant(ctx, executor, "/t_first")
     names, u = ["stern_port", "stern_starboard", "bow"], [1.0, 1.0, 0.5]
     first: list[int] = []
 

@@ -247,9 +247,11 @@ class RecorderNode(DpNode[RecorderSettings]):
                 self._bag.write(late[2], late[3], late[0], late[1])
             self._held = []
             return
-        held, self._held = self._held, []
-        for _, sent, name, cdr in [*held, (received, source, topic, data)]:
-            self._bag.write(name, cdr, self._stamp_time(name, cdr), sent)
+        if self._held:
+            held, self._held = self._held, []
+            for _, sent, name, cdr in held:
+                self._bag.write(name, cdr, self._stamp_time(name, cdr), sent)
+        self._bag.write(topic, data, self._stamp_time(topic, data), source)
 
     def _stamp_time(self, topic: str, data: bytes) -> int:
         assert self._sim_ns is not None

@@ -143,10 +143,9 @@ def twist_msg(nu: ArrayLike, stamp: int) -> TwistStamped:
 def odometry_msg(eta: ArrayLike, nu: ArrayLike, stamp: int) -> Odometry:
     """nav_msgs/Odometry of the vessel: the pose in world_ned, the velocity in base_link_frd
     (child_frame_id), as ROS tools expect; no covariance (the truth)."""
-    msg = Odometry()
-    msg.header = pose_msg(eta, stamp).header
-    msg.child_frame_id = BODY_FRAME
-    msg.pose.pose = pose_msg(eta, stamp).pose
+    pose = pose_msg(eta, stamp)
+    msg = Odometry(header=pose.header, child_frame_id=BODY_FRAME)
+    msg.pose.pose = pose.pose
     msg.twist.twist = twist_msg(nu, stamp).twist
     return msg
 

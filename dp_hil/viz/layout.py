@@ -32,6 +32,15 @@ def _series(value: str, label: str, color: str, dashed: bool = False) -> fl.Plot
     )
 
 
+def _wrench(path: str, labels: Sequence[str], dashed: bool = False) -> list[fl.PlotSeries]:
+    """force.x, force.y, torque.z of a WrenchStamped path, one axis colour each."""
+    fields = (".force.x", ".force.y", ".torque.z")
+    return [
+        _series(path + f, label, colour, dashed)
+        for f, label, colour in zip(fields, labels, AXES, strict=True)
+    ]
+
+
 def _plot(title: str, series: list[fl.PlotSeries], y_label: str) -> fl.SplitItem:
     config = fl.PlotConfig(paths=series, y_axis_label=y_label, show_legend=True)
     return fl.SplitItem(proportion=1, content=fl.PlotPanel(title=title, config=config))
@@ -67,14 +76,8 @@ def build(namespace: str = "/cs2") -> fl.Layout:
     demand, applied = f"{ns}/control/wrench.wrench", f"{ns}/thrust/applied.wrench"
     fig4 = _plot(
         "Fig. 4 forces: demand (dashed) and applied",
-        [
-            _series(f"{demand}.force.x", "X demand [N]", AXES[0], dashed=True),
-            _series(f"{demand}.force.y", "Y demand [N]", AXES[1], dashed=True),
-            _series(f"{demand}.torque.z", "N demand [N m]", AXES[2], dashed=True),
-            _series(f"{applied}.force.x", "X applied", AXES[0]),
-            _series(f"{applied}.force.y", "Y applied", AXES[1]),
-            _series(f"{applied}.torque.z", "N applied", AXES[2]),
-        ],
+        _wrench(demand, ("X demand [N]", "Y demand [N]", "N demand [N m]"), dashed=True)
+        + _wrench(applied, ("X applied", "Y applied", "N applied")),
         "N, N m",
     )
     track = fl.PlotConfig(
@@ -94,14 +97,8 @@ def build(namespace: str = "/cs2") -> fl.Layout:
     estimate, true_d = f"{ns}/disturbance/estimate.wrench", f"{ns}/disturbance/truth.wrench"
     fig6 = _plot(
         "Fig. 6 disturbance: estimate (dashed) and truth",
-        [
-            _series(f"{estimate}.force.x", "d_hat X", AXES[0], dashed=True),
-            _series(f"{estimate}.force.y", "d_hat Y", AXES[1], dashed=True),
-            _series(f"{estimate}.torque.z", "d_hat N", AXES[2], dashed=True),
-            _series(f"{true_d}.force.x", "d X", AXES[0]),
-            _series(f"{true_d}.force.y", "d Y", AXES[1]),
-            _series(f"{true_d}.torque.z", "d N", AXES[2]),
-        ],
+        _wrench(estimate, ("d_hat X", "d_hat Y", "d_hat N"), dashed=True)
+        + _wrench(true_d, ("d X", "d Y", "d N")),
         "N, N m",
     )
     scene = fl.ThreeDeePanel(
