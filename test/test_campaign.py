@@ -163,11 +163,32 @@ def test_a_bad_campaign_is_one_line_exit_2(
 def test_a_scheduler_that_cannot_be_reached_is_one_line_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """A port nobody listens on refuses at once: one line, no campaign header first, and no
+    wait for the 10 s connect timeout."""
+    import time
+
     path = _write(tmp_path, TINY)
-    args = ["campaign", str(path), "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"]
+    args = ["campaign", str(path), "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "10"]
+    started = time.monotonic()
     assert main([*args, "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err.strip()
+    assert time.monotonic() - started < 2.0
+    captured = capsys.readouterr()
+    err = captured.err.strip()
     assert len(err.splitlines()) == 1 and "--scheduler tcp://127.0.0.1:9: cannot reach it" in err
+    assert "Connection refused" in err and "campaign tiny" not in captured.out + err
+
+
+def test_the_embedded_cluster_and_its_dashboard_listen_on_the_loopback_address_only() -> None:
+    from dp_hil.campaign.runner import client_for, close_client
+
+    client = client_for(None, 1)
+    try:
+        assert client.scheduler.address.startswith("tcp://127.0.0.1:")
+        assert client.dashboard_link.startswith("http://127.0.0.1:")
+        workers = client.scheduler_info()["workers"]
+        assert workers and all(w.startswith("tcp://127.0.0.1:") for w in workers)
+    finally:
+        close_client(client)
 
 
 @pytest.mark.graph

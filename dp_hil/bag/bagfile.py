@@ -503,7 +503,8 @@ def repair(bag_dir: Path) -> tuple[int, Path]:
 
     The new file is written beside the original and renamed into place only once it is
     complete; the original is kept as <name>.mcap.orig. A failure (a full disk) leaves the
-    original as it was. Returns (messages kept, backup path).
+    original as it was; the recorder's reserve file goes (a complete bag needs no room to
+    close). Returns (messages kept, backup path).
     """
     path = mcap_path(bag_dir)
     contents = read_bag(path)
@@ -520,6 +521,7 @@ def repair(bag_dir: Path) -> tuple[int, Path]:
     fresh.rename(path)
     times = [m.log_time for m in contents.messages] or [0]
     write_metadata(bag_dir, path.name, list(contents.topics.values()), min(times), max(times))
+    (bag_dir / RESERVE_FILE).unlink(missing_ok=True)  # the killed recorder's room to close
     return len(contents.messages), backup
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import sys
 import time
 import uuid
@@ -56,12 +57,24 @@ def store(out: Path, cell: Cell, result: dict[str, Any]) -> dict[str, Any]:
     return record
 
 
-def client_for(scheduler: str | None, workers: int | None, timeout_s: float = 10.0) -> Any:
+LOOPBACK = "127.0.0.1"
+DEFAULT_DASHBOARD = f"{LOOPBACK}:0"  # the embedded cluster's dashboard: loopback, any free port
+
+
+def client_for(
+    scheduler: str | None,
+    workers: int | None,
+    timeout_s: float = 10.0,
+    dashboard: str | None = DEFAULT_DASHBOARD,
+) -> Any:
     """A Dask client: on `scheduler` (tcp://host:port), else on an embedded LocalCluster of
-    `workers` single-threaded processes (default: one per core)."""
+    `workers` single-threaded processes (default: one per core) listening on the loopback
+    address only, its dashboard on `dashboard` (HOST:PORT; None: no dashboard). A scheduler
+    that refuses the connection is an error at once (Dask would retry until timeout_s)."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
+        _reachable(scheduler, timeout_s)
         try:
             return Client(scheduler, timeout=f"{timeout_s}s")
         except (OSError, TimeoutError, ValueError) as exc:
@@ -69,9 +82,26 @@ def client_for(scheduler: str | None, workers: int | None, timeout_s: float = 10
             raise ValueError(f"--scheduler {scheduler}: cannot reach it ({reason})") from exc
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        host=LOOPBACK,
+        dashboard_address=dashboard,
     )
     return Client(cluster)
+
+
+def _reachable(scheduler: str, timeout_s: float) -> None:
+    """A TCP connection to the scheduler's address can be made (refused: at once)."""
+    target = scheduler.removeprefix("tcp://")
+    host, _, port = target.rpartition(":")
+    if not host or not port.isdigit():
+        raise ValueError(f"--scheduler {scheduler}: expected tcp://HOST:PORT")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ValueError(f"--scheduler {scheduler}: cannot reach it ({reason})") from exc
 
 
 def close_client(client: Any) -> None:
@@ -104,6 +134,7 @@ def run_campaign(
     client: Any = None,
     timeout_s: float = 10.0,
     batch: int = 16,
+    dashboard: str | None = DEFAULT_DASHBOARD,
 ) -> Outcome:
     """Every cell's result, computing only the ones not stored yet; the cells of a group (all
     but the seed alike) run `batch` at a time through the ensemble loop."""
@@ -120,6 +151,9 @@ def run_campaign(
             outcome.stored[cell.key] = record
             outcome.reused.append(cell.key)
     unique = {c.key: c for c in todo}  # two identical cells are one computation
+    own = client is None and bool(unique)
+    if own:  # before the header: an unreachable scheduler is the one line the user sees
+        client = client_for(scheduler, workers, timeout_s, dashboard)
     bar = Progress(
         len(campaign.cells), len(campaign.cells) - len(todo), progress or sys.stderr, "campaign"
     )
@@ -131,8 +165,6 @@ def run_campaign(
     if unique:
         from distributed import as_completed
 
-        own = client is None
-        client = client or client_for(scheduler, workers, timeout_s)
         try:
             futures = {}
             for keys in batches(unique, batch):
