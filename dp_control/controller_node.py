@@ -152,6 +152,15 @@ class ControllerNode(DpNode[ControllerSettings]):
             return
         self._period_ns = step if period is None else min(period, step)
 
+    def new_timeline(self) -> None:
+        """The samples' clock went back: forget the inputs waiting on the old timeline and
+        restart the adaptive states, as after a gap."""
+        for samples in self._inputs_by_topic.values():
+            samples.clear()
+        self._last_stamp = -1
+        self._state = restarted(self._state)
+        self._gaps += 1
+
     def _drop_excess(self) -> None:
         for samples in self._inputs_by_topic.values():
             while len(samples) > _MAX_PENDING:

@@ -32,6 +32,7 @@ from dp_control.controller import ControlLaw, ControllerConfig
 from dp_control.fuzzy import FuzzyConfig
 from dp_control.pid import PidConfig
 from dp_control.reference_model import ReferenceModelConfig
+from dp_control.sampling import sampled_loop_problem
 
 
 def _backstepping(v: Mapping[str, Any]) -> ControlLaw:
@@ -62,6 +63,7 @@ _REFERENCE_ARRAYS = ("omega", "zeta", "v_max", "a_max")
 class ControllerSettings:
     config: ControllerConfig
     initial_setpoint: FloatArray | None  # None: hold the first measured pose
+    rate_hz: float = 100.0  # the loop's rate, the plant's: the gains were checked against it
     max_gap_periods: int = 10  # inputs further apart (in sample periods) are a gap
     setpoint_max_step_m: float = 50.0  # a setpoint further from the vessel is refused
     input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
@@ -93,9 +95,14 @@ def build(v: Mapping[str, Any]) -> ControllerSettings:
         else None
     )
     law = LAWS[str(v["law"])](v)
+    config = ControllerConfig(law, fuzzy, reference)
+    problem = sampled_loop_problem(config, positive("rate_hz", v["rate_hz"]))
+    if problem is not None:  # the gains the law was built from, refused with the reason
+        raise ValueError(problem + " (docs/sampling.md)")
     return ControllerSettings(
-        ControllerConfig(law, fuzzy, reference),
+        config,
         setpoint,
+        float(v["rate_hz"]),
         int(v["max_gap_periods"]),
         positive("setpoint_max_step_m", v["setpoint_max_step_m"]),
         float(v["input_stamp_window_s"]),
@@ -150,6 +157,15 @@ CONTROLLER = NodeContract(
             diagonal(default_of(BacksteppingConfig, "K2")),
             "K2 of eq (15)",
             read_only=False,
+        ),
+        ParamSpec(
+            "rate_hz",
+            100.0,
+            "the loop's sample rate [Hz], the plant's: the gains are checked against it (the "
+            "linearised sampled loop must be stable with every pole at Re z > 0; docs/sampling.md)",
+            True,
+            1.0,
+            1000.0,
         ),
         GAP_SPEC,
         WINDOW_SPEC,

@@ -67,6 +67,16 @@ def _link_spec(text: str) -> Any:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _dashboard(text: str) -> str | None:
+    """HOST:PORT for a Dask dashboard, or none."""
+    if text == "none":
+        return None
+    host, _, port = text.rpartition(":")
+    if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise argparse.ArgumentTypeError(f"expected HOST:PORT or none, got {text!r}")
+    return text
+
+
 FAILED_MARK = "FAILED.txt"  # in a run's folder: the run did not finish, and why
 
 
@@ -97,6 +107,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             link=args.link,
             sensor_qos=args.sensor_qos,
             foxglove_port=args.foxglove,
+            lifecycle_from=args.lifecycle_from,
+            on_lifecycle_departure=args.on_lifecycle_departure,
         )
     except RunError as exc:
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
@@ -361,6 +373,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
             args.workers,
             timeout_s=args.connect_timeout,
             batch=args.batch,
+            dashboard=args.dashboard,
         )
     except KeyboardInterrupt:
         stored = len(list((out / "cells").glob("*.json"))) if (out / "cells").exists() else 0
@@ -410,7 +423,7 @@ def cmd_capability(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / "capability" / Path(args.scenario).stem
     tol = Tolerance(args.position_m, args.heading_deg, args.settle_s)
     started = time.monotonic()
-    client = client_for(args.scheduler, args.workers, args.connect_timeout)
+    client = client_for(args.scheduler, args.workers, args.connect_timeout, args.dashboard)
     try:
         results = capability(
             Path(args.scenario),
@@ -672,6 +685,20 @@ def build_parser() -> argparse.ArgumentParser:
         "plant's watchdog: zero thrust), or respawn it (default); the plant always aborts",
     )
     p_run.add_argument(
+        "--on-lifecycle-departure",
+        choices=("restore", "report"),
+        default="restore",
+        help="a node that leaves active without the launcher asking (anyone's `ros2 lifecycle "
+        "set`): restore it (default) or only report it (e.g. to pause the plant by hand)",
+    )
+    p_run.add_argument(
+        "--lifecycle-from",
+        choices=("any", "manager"),
+        default="any",
+        help="who may change a node's lifecycle state: any client (default) or only the "
+        "launcher (a request while another client is there is refused; docs/security.md)",
+    )
+    p_run.add_argument(
         "--on-disk-full",
         choices=("stop", "continue"),
         default="stop",
@@ -792,6 +819,14 @@ def build_parser() -> argparse.ArgumentParser:
     p_camp.add_argument("campaign", help="campaign file (config/campaigns/*.yaml)")
     p_camp.add_argument("--scheduler", default=None, help="tcp://HOST:8786 of a Dask cluster")
     p_camp.add_argument(
+        "--dashboard",
+        type=_dashboard,
+        default="127.0.0.1:0",
+        metavar="HOST:PORT",
+        help="the embedded cluster's dashboard (default 127.0.0.1:0: loopback, a free port; "
+        "none: no dashboard); the cluster itself listens on 127.0.0.1 only",
+    )
+    p_camp.add_argument(
         "--workers", type=int, default=None, help="embedded workers (default: cores)"
     )
     p_camp.add_argument("--out", type=Path, default=None, help="default runs/campaigns/<name>")
@@ -828,6 +863,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers", type=int, default=None, help="embedded Dask workers (default: cores)"
     )
     p_cap.add_argument("--scheduler", default=None, help="tcp://HOST:8786 of a Dask cluster")
+    p_cap.add_argument(
+        "--dashboard",
+        type=_dashboard,
+        default="127.0.0.1:0",
+        metavar="HOST:PORT",
+        help="the embedded cluster's dashboard (default 127.0.0.1:0: loopback, a free port; "
+        "none: no dashboard); the cluster itself listens on 127.0.0.1 only",
+    )
     p_cap.add_argument(
         "--connect-timeout", type=float, default=10.0, help="to reach --scheduler [s]"
     )

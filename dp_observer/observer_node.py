@@ -179,6 +179,16 @@ class ObserverNode(DpNode[ObserverSettings]):
             self._pub.publish(wrench_msg(d_hat, stamp))
         self._drop_old()
 
+    def new_timeline(self) -> None:
+        """The samples' clock went back: what waits is on the old timeline; the estimators
+        restart at the next fix (d_hat kept), as after a gap."""
+        self._poses.clear()
+        self._velocities.clear()
+        self._thrusts.clear()
+        self._last_stamp = None
+        self._nav, self._track = None, None
+        self._gaps += 1
+
     def _restart(self, dt: float, stamp: int) -> None:
         self._gaps += 1
         self._last_gap_s = dt

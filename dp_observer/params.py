@@ -76,10 +76,25 @@ def estimator_config(v: Mapping[str, Any]) -> EstimatorConfig:
     )
 
 
+def within_nyquist(cfg: ObserverConfig, rate_hz: float) -> None:
+    """The observer's bandwidth lambda_max(K0) below the Nyquist frequency pi rate_hz: the
+    exact update is stable for any K0, but beyond it each estimate rests on barely one sample
+    (the estimate error is that of differencing the velocity measurement; docs/sampling.md)."""
+    fastest = float(np.linalg.eigvalsh(cfg.K0).max())
+    if fastest > np.pi * rate_hz:
+        raise ValueError(
+            f"gains.K0: lambda_max(K0) = {fastest:.4g} 1/s is beyond the Nyquist frequency "
+            f"pi x {rate_hz:g} Hz = {np.pi * rate_hz:.4g} 1/s of the samples it runs on "
+            "(lambda_max(K0) T must be <= pi)"
+        )
+
+
 def build(v: Mapping[str, Any]) -> ObserverSettings:
     cfg = (
         ObserverConfig(np.asarray(v["gains.K0"], float), vessel_model(v)) if v["enabled"] else None
     )
+    if cfg is not None:
+        within_nyquist(cfg, positive("rate_hz", v["rate_hz"]))
     return ObserverSettings(
         cfg,
         str(v["thrust_source"]),

@@ -104,6 +104,12 @@ def _non_negative(name: str, value: Any, size: int | None = None) -> Any:
     return v
 
 
+def _at_most(name: str, value: Any, limit: float, unit: str) -> None:
+    """A plausibility range: a value beyond limit is not a sea a DP vessel works in."""
+    if np.any(np.asarray(value, dtype=float) > limit):
+        raise ValueError(f"{name} must be <= {limit:g} {unit}".rstrip() + f", got {value!r}")
+
+
 def _positive(name: str, value: float) -> float:
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f"{name} must be > 0, got {value!r}")
@@ -159,6 +165,8 @@ class Current:
     direction_T: float = 1800.0
     max_speed: float = math.inf
 
+    MAX_SPEED = 10.0  # [m/s] full scale: the strongest tidal races run at about 5-8 m/s
+
     def __post_init__(self) -> None:
         for name, value in (
             ("current.speed_mps", self.speed),
@@ -166,6 +174,11 @@ class Current:
             ("current.direction_sigma_deg", self.direction_sigma),
         ):
             _non_negative(name, value)
+        for name, value in (
+            ("current.speed_mps", self.speed),
+            ("current.speed_sigma_mps", self.speed_sigma),
+        ):
+            _at_most(name, value, self.MAX_SPEED, "m/s (full scale)")
         _positive("current.speed_time_constant_s", self.speed_T)
         _positive("current.direction_time_constant_s", self.direction_T)
         if not self.max_speed >= self.speed:
@@ -198,9 +211,16 @@ class Wind:
     length: float = 87.85
     air_density: float = 1.226
 
+    MAX_SPEED = 80.0  # [m/s] full scale: above any sustained wind measured at sea (hurricane: 33)
+    MAX_COEFFICIENT = 5.0  # wind load coefficients of ships are O(1)
+
     def __post_init__(self) -> None:
         for name in ("speed", "gust_sigma", "c_x", "c_y", "c_n"):
             _non_negative(f"wind.{name}", getattr(self, name))
+        _at_most("wind.speed_mps", self.speed, self.MAX_SPEED, "m/s (full scale)")
+        _at_most("wind.gust_sigma_mps", self.gust_sigma, self.MAX_SPEED / 2, "m/s (full scale)")
+        for name in ("c_x", "c_y", "c_n"):
+            _at_most(f"wind.{name}", getattr(self, name), self.MAX_COEFFICIENT, "")
         for name in ("gust_T", "frontal_area", "lateral_area", "length", "air_density"):
             _positive(f"wind.{name}", getattr(self, name))
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,7 @@ from dp_common.params import (
 from dp_common.validation import positive, samples_per_measurement, vector
 from dp_plant.environment import Bias, Current, Froude, Waves, Weather, Wind
 from dp_plant.plant import PlantConfig
+from dp_plant.plausibility import Plausible, plausible_load
 from dp_plant.sensors import SensorConfig
 
 MODES = ("lockstep", "realtime")
@@ -62,6 +63,7 @@ class PlantSettings:
     stranger_action: str = "safe"  # ignore every command while a stranger publishes them
     inject_sensor_fault: str = "none"  # HIL fault injection on sensors/pose (run-time)
     wait_for_recorder: bool = False  # activation waits for a recorder on every plant topic
+    plausible: Plausible = field(default_factory=Plausible)  # beyond it: a failed run
 
 
 def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
@@ -89,13 +91,16 @@ def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
 
 
 def build(v: Mapping[str, Any]) -> PlantSettings:
+    model = vessel_model(v)
+    d = plausible_load("disturbance.d", vector("disturbance.d", v["disturbance.d"], 3), model)
+    sigma = plausible_load("bias.sigma", vector("bias.sigma", v["bias.sigma"], 3), model)
     return PlantSettings(
         config=PlantConfig(
-            model=vessel_model(v),
+            model=model,
             thrusters=thrusters_from(v),
             environment=Weather(
-                d=vector("disturbance.d", v["disturbance.d"], 3),
-                bias=Bias(vector("bias.sigma", v["bias.sigma"], 3), v["bias.time_constant_s"]),
+                d=d,
+                bias=Bias(sigma, v["bias.time_constant_s"]),
                 current=Current(**_fields(v, "current", _CURRENT)),
                 wind=Wind(**_fields(v, "wind", _WIND)),
                 waves=Waves(**_fields(v, "waves", _WAVES), components=int(v["waves.components"])),
@@ -117,7 +122,15 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         wait_for_recorder=bool(v["wait_for_recorder"]),
         input_stamp_window_s=float(v["input_stamp_window_s"]),
         stranger_action=str(v["stranger_action"]),
+        plausible=Plausible(**{k: float(v[f"plausible.{k}"]) for k in _PLAUSIBLE}),
     )
+
+
+_PLAUSIBLE = {
+    "max_distance_m": "the run fails when the vessel is further than this from its start [m]",
+    "max_speed_mps": "the run fails when the vessel's speed through the water exceeds this [m/s]",
+    "max_yaw_rate_deg_s": "the run fails when the vessel's yaw rate exceeds this [deg/s]",
+}
 
 
 # Wind field -> (parameter name after "wind.", description); full scale like a sea state
@@ -205,7 +218,8 @@ PLANT = NodeContract(
         ParamSpec(
             "disturbance.d",
             flat(default_of(Weather, "d")),
-            "constant body-frame disturbance [N, N, N m]",
+            "constant body-frame disturbance [N, N, N m]; at most the force that accelerates the "
+            "free hull by 1 g (g M_ii per axis)",
             read_only=False,
         ),
         ParamSpec("initial.eta", [0.0, 0.0, 0.0], "initial [x, y, psi] in world_ned [m, m, rad]"),
@@ -296,6 +310,10 @@ PLANT = NodeContract(
             False,
             "activation waits until one more reader than the graph's own (a recorder) reads "
             "every topic the plant publishes, so a bag misses no sample (ros2 launch record:=true)",
+        ),
+        *(
+            ParamSpec(f"plausible.{k}", float(default_of(Plausible, k)), doc, True, 1e-3)
+            for k, doc in _PLAUSIBLE.items()
         ),
         ParamSpec(
             "lockstep_timeout_s",

@@ -6,7 +6,11 @@ epoch + k * period, applies the thruster command for stamp k over [t_k, t_k+1] a
 what it applied (thrust/applied, B tau_p), the true disturbance and the environment's parts
 (disturbance/truth, truth/environment), stamped k.
 - activate: the loop starts (or resumes) with the sample in progress. The launcher or
-  lifecycle_manager activates the plant last, once the control side is active.
+  lifecycle_manager activates the plant last, once the control side is active. In realtime a
+  resumed plant's stamps continue on the wall clock (moved on by the pause, however long), and
+  whenever the wall clock and the sample schedule part by more than REANCHOR_S (a step of the
+  clock, either way) the stamps are re-anchored to the wall clock: the control side's stamp
+  window never sees a plant that lags or leads it.
 - realtime: a steady-clock timer ticks every period; the command for k must arrive before tick
   k+1, else it is a deadline miss and the previous command is held (zero-order hold). The
   schedule starts when the command for the sample in progress arrives: that first round trip
@@ -27,7 +31,12 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
 - deactivate (safe state): the thrusters go to zero. The period in progress is completed with
   zero thrust (realtime: at its tick, so within one period; lockstep: at once), its
   thrust/applied says so, and the loop pauses until the next activation.
-- after duration_s the plant deactivates itself: `ros2 lifecycle get` says inactive.
+- after duration_s the plant deactivates itself: `ros2 lifecycle get` says inactive, and its
+  diagnostics say finished.
+- plausibility (dp_plant.plausibility): a vessel state that is not finite or beyond the
+  plausible.* bounds ends the run: the plant stops integrating, applies zero thrust, logs FATAL,
+  reports ERROR with `implausible` on /diagnostics and deactivates itself; the launcher fails the
+  run with that reason.
 """
 
 from __future__ import annotations
@@ -74,6 +83,7 @@ from dp_hil.ros.topics import (
 from dp_plant.environment import PART_NAMES
 from dp_plant.params import FUTURE_S, PLANT, STALE_S, PlantSettings, period_ns
 from dp_plant.plant import PlantConfig, PlantState, initial_state, plant_step, true_pose
+from dp_plant.plausibility import implausible
 from dp_plant.sensors import measure
 
 # Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
@@ -81,6 +91,9 @@ STATS_WINDOW = 10_000
 MAX_CATCH_UP_S = 10.0  # a longer stall of the plant moves its schedule instead
 # realtime: how long the first sample waits for its command before the schedule starts anyway
 FIRST_COMMAND_WAIT_S = 2.0
+# realtime: the wall clock this far [s] from the sample schedule re-anchors the stamps to it
+REANCHOR_S = 0.5
+RECENT = 100  # samples whose send time is kept (latency of a late command)
 
 
 class PlantNode(DpNode[PlantSettings]):
@@ -99,13 +112,18 @@ class PlantNode(DpNode[PlantSettings]):
         self._state: PlantState = initial_state(self._cfg, s.eta0, s.nu0, s.seed)
         self._k = 0
         self._epoch_ns = 0
+        self._sample_stamp = 0  # the stamp published for sample k (in progress)
         self._started = False
+        self._implausible = ""  # why the vessel's state is not plausible ("": it is)
+        self._reanchors = 0
+        self._paused_at: float | None = None  # monotonic time of the last deactivation
         self._finished = False
         self._final_answered = False  # the command for the last sample came (not integrated)
         self._stopping = False  # realtime deactivation: the tick in progress applies zero
         self._command: np.ndarray | None = None  # command for the current stamp, if arrived
         self._held = np.zeros(len(self._cfg.thrusters))
-        self._published_at: dict[int, float] = {}  # k -> monotonic time sample k went out
+        self._published_at: dict[int, float] = {}  # stamp -> monotonic time it went out
+        self._recent: deque[int] = deque()  # the stamps of _published_at, oldest first
         self._missed_steps: list[int] = []
         self._schedule_start = 0.0  # realtime: monotonic time of the first tick of a stretch
         self._schedule_k0 = 0
@@ -159,12 +177,16 @@ class PlantNode(DpNode[PlantSettings]):
         if not self._started:
             self._start()
         else:
-            self.log.info(f"resuming at step {self._k}")
+            paused = time.monotonic() - (self._paused_at or time.monotonic())
+            self.log.info(f"resuming at step {self._k} after {paused:.3f} s inactive")
+            if not self._lockstep:  # the next sample is stamped on the wall clock again
+                self._reanchor("resumed")
             if self._command is not None:
                 self._apply_command()
 
     def deactivate(self) -> None:
         self._command = None
+        self._paused_at = time.monotonic()
         if self._finished or not self._started:
             return
         if self._tick_timer is not None and not self._lockstep:
@@ -180,7 +202,7 @@ class PlantNode(DpNode[PlantSettings]):
     def _start(self) -> None:
         self._started = True
         # Lockstep time starts at 0 (it is /clock); realtime stamps are wall time.
-        self._epoch_ns = 0 if self._lockstep else time.time_ns()
+        self._epoch_ns = 0 if self._lockstep else self.wall_ns()
         self.log.info(
             f"starting: {self.settings.mode}, {self.settings.rate_hz:g} Hz, "
             f"{'until stopped' if self._last_k is None else f'{self._last_k} steps'}"
@@ -192,7 +214,27 @@ class PlantNode(DpNode[PlantSettings]):
 
     def now_ns(self) -> int | None:
         """With sample_clock the plant is the clock: the stamp of its sample in progress."""
-        return self._stamp(self._k) if self.sample_clock else super().now_ns()
+        return self._sample_stamp if self.sample_clock else super().now_ns()
+
+    def clocks_ns(self) -> tuple[int, int] | None:
+        """The plant's inputs (its commands) answer its own samples: once started, they are
+        judged against the sample in progress, whatever the wall clock does."""
+        if self._started:
+            return self._sample_stamp, self._sample_stamp
+        return super().clocks_ns()
+
+    def _reanchor(self, why: str) -> None:
+        """Stamps continue from the wall clock (realtime): sample k's formula gives the wall
+        time now, so the next sample goes out stamped with the time it is sent."""
+        drift = self.wall_ns() - self._stamp(self._k)
+        if drift == 0:
+            return
+        self._epoch_ns += drift
+        self._reanchors += 1
+        self.log.warning(
+            f"{why}: stamps continue on the wall clock from step {self._k} "
+            f"({drift * 1e-9:+.3f} s against the sample schedule)"
+        )
 
     def _publish_sample(self) -> None:
         self._publish_sensors()
@@ -201,9 +243,12 @@ class PlantNode(DpNode[PlantSettings]):
     def _publish_sensors(self) -> None:
         """Sample k: what the sensors give (the control side waits for it)."""
         stamp = self._stamp(self._k)
+        self._sample_stamp = stamp
         self._command = None
-        self._published_at[self._k] = time.monotonic()
-        self._published_at.pop(self._k - 100, None)
+        self._published_at[stamp] = time.monotonic()
+        self._recent.append(stamp)
+        if len(self._recent) > RECENT:
+            self._published_at.pop(self._recent.popleft(), None)
         eta = true_pose(self._state)
         m = measure(self.settings.sensors, self.settings.seed, self._k, eta, self._state.nu)
         pose = sensor_pose_msg(m.eta, m.eta_std, stamp)
@@ -217,7 +262,7 @@ class PlantNode(DpNode[PlantSettings]):
     def _publish_truth(self) -> None:
         """Sample k for the recorder and the analysis (/clock, truth), after the sensors: the
         control side starts on them meanwhile."""
-        stamp = self._stamp(self._k)
+        stamp = self._sample_stamp
         if self._clock_pub is not None:
             self._clock_pub.publish(ClockMsg(clock=ns_to_time(stamp)))
         eta = true_pose(self._state)
@@ -227,7 +272,7 @@ class PlantNode(DpNode[PlantSettings]):
 
     def _on_command(self, msg: JointState) -> None:
         self.mark_input(THRUST_COMMAND)
-        if self._finished and not self._final_answered and stamp_ns(msg) == self._stamp(self._k):
+        if self._finished and not self._final_answered and stamp_ns(msg) == self._sample_stamp:
             self._final_answered = True  # the chain has answered every sample: say so at once
             self.publish_diagnostics()
         if not self._started or self._finished:
@@ -239,17 +284,16 @@ class PlantNode(DpNode[PlantSettings]):
             self.log.warning(f"ignored thrust command: {exc}")
             return
         stamp = stamp_ns(msg)
-        k = (stamp - self._epoch_ns) // self._period_ns
-        if stamp != self._stamp(self._k):
-            if k < self._k and not self._lockstep and k in self._published_at:
+        if stamp != self._sample_stamp:
+            if not self._lockstep and stamp in self._published_at:
                 self._late_commands += 1
-                self._record_latency(k)
+                self._record_latency(stamp)
             return  # lockstep: a duplicate or stale sample from transient-local history
         if self._command is not None or self._stopping:
             return
         self._command = u
         if self.active:
-            self._record_latency(k)
+            self._record_latency(stamp)
             self._apply_command()
         # inactive: kept for the sample in progress, applied once the plant is activated (its
         # wait is the operator's, not the loop's: no latency figure)
@@ -263,8 +307,8 @@ class PlantNode(DpNode[PlantSettings]):
             self._schedule_k0 = self._k
             self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
 
-    def _record_latency(self, k: int) -> None:
-        sent = self._published_at.pop(k, None)
+    def _record_latency(self, stamp: int) -> None:
+        sent = self._published_at.pop(stamp, None)
         if sent is not None:
             latency = (time.monotonic() - sent) * 1e3
             self._latencies_ms.append(latency)
@@ -272,7 +316,7 @@ class PlantNode(DpNode[PlantSettings]):
             self._latency_max_ms = max(self._latency_max_ms, latency)
 
     def _tick(self) -> None:
-        if self._finished:
+        if self._finished or self._implausible:
             return
         if self._stopping:
             self._safe_step()
@@ -299,7 +343,7 @@ class PlantNode(DpNode[PlantSettings]):
                 )
             self._missing = 0
             u = self._command
-        self._advance(u)
+        self._advance(u, on_schedule=behind <= 0)
         if behind > 0:
             self._catch_up(behind)
 
@@ -317,7 +361,7 @@ class PlantNode(DpNode[PlantSettings]):
             + (f", the schedule moved by the other {periods - done}" if periods > done else "")
         )
         for _ in range(done):
-            if self._finished:
+            if self._finished or self._implausible:
                 return
             self._deadline_misses += 1
             self._caught_up += 1
@@ -369,10 +413,16 @@ class PlantNode(DpNode[PlantSettings]):
             self.destroy_timer(self._tick_timer)
             self._tick_timer = None
 
-    def _advance(self, u: np.ndarray) -> None:
-        """Integrate [t_k, t_k+1] with u, publish what was applied, then sample k+1."""
-        stamp = self._stamp(self._k)
+    def _advance(self, u: np.ndarray, on_schedule: bool = False) -> None:
+        """Integrate [t_k, t_k+1] with u, publish what was applied, then sample k+1.
+        on_schedule (realtime, not catching up): the stamps follow the wall clock if it has
+        stepped away from the schedule."""
+        stamp = self._sample_stamp
         step = plant_step(self._cfg, self._state, u, self._k * self._dt, self._dt)
+        reason = implausible(self.settings.plausible, self.settings.eta0, step)
+        if reason:
+            self._stop_implausible(reason, stamp)
+            return
         if np.any(step.u_applied != u):
             self._saturated_steps += 1
         # first what the control side reads (the thrust over [t_k, t_k+1], sample k+1), then
@@ -381,6 +431,9 @@ class PlantNode(DpNode[PlantSettings]):
         self._held = step.u_applied
         self._state = step.state
         self._k += 1
+        if on_schedule and not self._lockstep:
+            if abs(self.wall_ns() - self._stamp(self._k)) > REANCHOR_S * 1e9:
+                self._reanchor("the wall clock left the sample schedule (a clock step?)")
         self._publish_sensors()
         self._truth_pub.publish(wrench_msg(step.d, stamp))
         self._environment_pub.publish(named_values_msg(PART_NAMES, step.environment, stamp))
@@ -391,6 +444,19 @@ class PlantNode(DpNode[PlantSettings]):
             self.log.info(f"finished: {self._k} steps, {self._summary()}")
             self.publish_diagnostics()  # the launcher follows the run on /diagnostics
 
+    def _stop_implausible(self, reason: str, stamp: int) -> None:
+        """The vessel left any plausible state: no further step; zero thrust; the run fails."""
+        self._implausible = f"at t = {self._k * self._dt:.3f} s (k={self._k}): {reason}"
+        self._cancel_ticks()
+        self._held = np.zeros(len(self._cfg.thrusters))
+        self._applied_pub.publish(wrench_msg(self._cfg.B @ self._held, stamp))
+        self.log.fatal(
+            f"the vessel left any plausible state {self._implausible}; the plant stops "
+            "(zero thrust) and the run fails"
+        )
+        self._finished = True
+        self.publish_diagnostics()
+
     def _supervise(self) -> None:
         """Deactivate once finished; report a lockstep command that does not come; in realtime,
         start the schedule without the first command if it does not come (the sample it
@@ -400,7 +466,7 @@ class PlantNode(DpNode[PlantSettings]):
             return
         if not self._started or not self.active:
             return
-        waited = time.monotonic() - self._published_at.get(self._k, time.monotonic())
+        waited = time.monotonic() - self._published_at.get(self._sample_stamp, time.monotonic())
         if (
             not self._lockstep
             and self._tick_timer is None
@@ -479,10 +545,16 @@ class PlantNode(DpNode[PlantSettings]):
             "inject_sensor_fault": self.settings.inject_sensor_fault,
             "samples": self._latency_count,
             "last_sample_answered": self._final_answered,
+            "finished": self._finished,
+            "clock_reanchors": self._reanchors,
         }
+        if self._implausible:
+            values["implausible"] = self._implausible
         eta = true_pose(self._state)  # where the vessel is (the launcher's progress line)
         values.update({k: f"{v:.4f}" for k, v in zip(PLANT_POSE_KEYS, eta, strict=True)})
         values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
+        if self._implausible:
+            return ERROR, f"implausible vessel state {self._implausible}", values
         if self._timeouts and self._timeout_reported_k == self._k:
             return ERROR, f"lockstep: waiting for command k={self._k}", values
         if self.active and self._missing >= self.settings.command_timeout_periods:

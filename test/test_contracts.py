@@ -22,7 +22,7 @@ from dp_allocation.params import ALLOCATOR
 from dp_common.params import ParamSpec
 from dp_control.params import CONTROLLER, LAWS
 from dp_hil.scenario.params_file import params_file_data, params_yaml
-from dp_hil.scenario.scenario import CONTRACTS, load_scenario, scenario_from_dict
+from dp_hil.scenario.scenario import CONTRACTS, RATE_FOLLOWERS, load_scenario, scenario_from_dict
 from dp_observer.params import OBSERVER, THRUST_SOURCES
 from dp_plant.params import PLANT
 
@@ -72,10 +72,10 @@ def _case(node: str, spec: ParamSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     base = {**BASE, node: {**BASE.get(node, {}), **extra}}
     value = 2.0 if spec.name == "duration_s" else _alternative(spec)
     changed = {**base, node: {**base[node], spec.name: value}}
-    if spec.name == "rate_hz":  # one rate: the plant's and the estimator's schedule
+    if spec.name == "rate_hz":  # one rate: the plant's, the estimator's, the gains' check
         changed = {
             **changed,
-            **{n: {**changed.get(n, {}), "rate_hz": value} for n in ("plant", "observer")},
+            **{n: {**changed.get(n, {}), "rate_hz": value} for n in ("plant", *RATE_FOLLOWERS)},
         }
     return base, changed
 

@@ -42,6 +42,7 @@ def _graph(change: Service, get: Service) -> ManagedGraph:
     graph._change = {"observer": change}
     graph._get = {"observer": get}
     graph.names = ("observer",)
+    graph.on_request = lambda name, state: None
     return graph
 
 
@@ -58,14 +59,15 @@ def quick(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_a_lost_answer_to_a_transition_that_happened_is_success() -> None:
     change = Service([None])  # the node configured, its answer lost
-    get = Service([_state(State.PRIMARY_STATE_INACTIVE)])
+    get = Service([_state(State.PRIMARY_STATE_UNCONFIGURED), _state(State.PRIMARY_STATE_INACTIVE)])
     assert _graph(change, get).transition("observer", "configure", deadline=1e12)
-    assert change.requests == 1 and len(change.dropped) == 1 and get.requests == 1
+    assert change.requests == 1 and len(change.dropped) == 1 and get.requests == 2
 
 
 def test_a_lost_request_is_sent_again() -> None:
     change = Service([None, ChangeState.Response(success=True)])
-    get = Service([_state(State.PRIMARY_STATE_UNCONFIGURED)])  # it did not happen
+    unconfigured = _state(State.PRIMARY_STATE_UNCONFIGURED)
+    get = Service([unconfigured, unconfigured])  # before; after the lost one: it did not happen
     assert _graph(change, get).transition("observer", "configure", deadline=1e12)
     assert change.requests == 2
 
@@ -76,3 +78,17 @@ def test_no_answer_at_all_fails_at_the_deadline_naming_the_node() -> None:
     change, get = Service([]), Service([])
     with pytest.raises(LifecycleError, match="observer"):
         _graph(change, get).transition("observer", "activate", deadline=time.monotonic() + 0.2)
+
+
+def test_a_transition_the_state_has_not_is_never_sent() -> None:
+    """Deactivating a node that deactivated itself (the finished plant) is done already; one
+    the state has not (activate an unconfigured node) is refused here, not sent."""
+    change = Service([])
+    get = Service([_state(State.PRIMARY_STATE_INACTIVE), _state(State.PRIMARY_STATE_UNCONFIGURED)])
+    graph = _graph(change, get)
+    wanted: list[Any] = []
+    graph.on_request = lambda name, state: wanted.append((name, state))
+    assert graph.transition("observer", "deactivate", deadline=1e12)  # inactive already
+    assert not graph.transition("observer", "activate", deadline=1e12)  # unconfigured
+    assert change.requests == 0 and get.requests == 2
+    assert [str(s) for _, s in wanted] == ["inactive"]  # told what it wants where it is

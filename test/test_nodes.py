@@ -382,7 +382,10 @@ def test_a_realtime_plant_whose_first_sample_is_never_answered_starts_without_it
     started = time.monotonic()
     assert spin_until(executor, lambda: len(applied) >= 10, timeout_s=FIRST_COMMAND_WAIT_S + 5.0)
     assert time.monotonic() - started >= FIRST_COMMAND_WAIT_S - 0.5  # it waited first
-    by_k = {(stamp_ns(m) - first[0]) // 50_000_000: tau_from_wrench(m) for m in applied}
+    # by order, not by stamp: the schedule started 2 s late, so the stamps from sample 1 on were
+    # re-anchored to the wall clock (the control side's stamp window would reject them)
+    by_k = dict(enumerate(tau_from_wrench(m) for m in sorted(applied, key=stamp_ns)))
+    assert stamp_ns(sorted(applied, key=stamp_ns)[1]) - first[0] > FIRST_COMMAND_WAIT_S * 1e9
     np.testing.assert_array_equal(by_k[0], np.zeros(3))  # no command: the held zero
     np.testing.assert_allclose(by_k[5], PlantConfig().B @ np.array(u))  # then the loop runs
     _, _, values = node.health()

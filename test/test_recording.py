@@ -26,7 +26,14 @@ from sensor_msgs.msg import JointState
 
 from dp_hil.analysis.report import analyze_bag
 from dp_hil.analysis.runs import load_run, reestimate
-from dp_hil.bag.bagfile import BagWriter, leading_stamp_ns, read_bag, repair, type_hash
+from dp_hil.bag.bagfile import (
+    RESERVE_FILE,
+    BagWriter,
+    leading_stamp_ns,
+    read_bag,
+    repair,
+    type_hash,
+)
 from dp_hil.graph.launcher import RunResult, expected_counts, ros_environment, run_graph, start_node
 from dp_hil.graph.lifecycle import ManagedGraph
 from dp_hil.ros.conversions import stamp_ns, wrench_msg
@@ -52,6 +59,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> RunResult:
 def test_bag_round_trip_gives_the_live_counts_and_metrics(recorded: RunResult) -> None:
     run = load_run(recorded.out_dir / "bag")
     assert run.complete and run.namespace == "/rec" and run.mode == "lockstep"
+    assert not (recorded.out_dir / "bag" / RESERVE_FILE).exists()  # closed: its room given back
     steps = len(recorded.trajectory.t) - 1
     params = load_scenario(PAPER).graph_parameters("lockstep")
     for topic, count in expected_counts(steps, params).items():
@@ -222,8 +230,10 @@ def test_killed_recorder_leaves_a_readable_bag_that_repair_completes(
     assert stamps == list(range(len(stamps)))  # an intact prefix, in order
     lost = published - len(stamps)
     assert 0 <= lost <= 100, f"lost {lost} of {published} (more than 1 s at 100 Hz)"
+    assert (bag_dir / RESERVE_FILE).exists()  # the killed recorder's room to close, left
     kept, backup = repair(bag_dir)
     assert kept == len(stamps) and backup.exists()
+    assert not (bag_dir / RESERVE_FILE).exists()  # a complete bag needs none
     repaired = read_bag(bag_dir)
     assert repaired.complete and len(repaired.messages) == kept
     with AnyReader([bag_dir], default_typestore=TYPESTORE) as reader:

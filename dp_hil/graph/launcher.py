@@ -45,13 +45,16 @@ from dp_common.params import EXECUTORS
 from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import metadata_counts, read_bag
-from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, ManagedGraph
+from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, LifecycleSupervisor, ManagedGraph
+from dp_hil.graph.lifecycle_policy import OnDeparture
 from dp_hil.graph.link import LinkSpec
 from dp_hil.graph.netns import Side, SplitError, preexec_into, side_of, two_hosts
 from dp_hil.ros.conversions import eta_from_pose, pose_msg
 from dp_hil.ros.node import (
     ERROR,
     EXECUTOR_ENV,
+    LIFECYCLE_FROM,
+    LIFECYCLE_FROM_CHOICES,
     OK,
     RT_PRIORITY_ENV,
     StopFlag,
@@ -380,6 +383,8 @@ def run_graph(
     link: LinkSpec | None = None,
     sensor_qos: str = "reliable",
     foxglove_port: int | None = None,
+    lifecycle_from: str = "any",
+    on_lifecycle_departure: str = "restore",
 ) -> RunResult:
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
@@ -404,6 +409,13 @@ def run_graph(
     or "best_effort" (volatile; a lost sample is not repeated, the observer goes on without it).
     foxglove_port: also run the Foxglove live view (dp_hil.viz.foxglove_node) on this port
     (0: any free one; its log says which); None: no live view.
+    lifecycle_from: "any" (every client of a node's lifecycle services) or "manager" (the nodes
+    take transitions only while the launcher is their only lifecycle client; dp_hil.ros.node).
+    Supervision: a node that leaves active without the launcher asking is brought back
+    (on_lifecycle_departure restore) or only reported (report: e.g. an operator pausing the
+    plant by hand), an event in metrics["graph"]["node_events"] and a record in
+    ["lifecycle_departures"]; the
+    vessel leaving every plausible state fails the run (dp_plant.plausibility).
     """
     if split is not None and split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)} or None, got {split!r}")
@@ -420,6 +432,15 @@ def run_graph(
     check_namespace(namespace)
     if foxglove_port is not None and not 0 <= foxglove_port <= 65535:
         raise ValueError(f"foxglove port must be 0-65535, got {foxglove_port}")
+    if on_lifecycle_departure not in set(OnDeparture):
+        raise ValueError(
+            f"on_lifecycle_departure must be one of {[str(c) for c in OnDeparture]}, got "
+            f"{on_lifecycle_departure!r}"
+        )
+    if lifecycle_from not in LIFECYCLE_FROM_CHOICES:
+        raise ValueError(
+            f"lifecycle_from must be one of {list(LIFECYCLE_FROM_CHOICES)}, got {lifecycle_from!r}"
+        )
     args = dict(locals())
     del args["split"], args["link"]
     if split == "netns":
@@ -506,6 +527,8 @@ def _run_graph(
     executor: str | None = None,
     sensor_qos: str = "reliable",
     foxglove_port: int | None = None,
+    lifecycle_from: str = "any",
+    on_lifecycle_departure: str = "restore",
     sides: dict[str, Side] | None = None,
 ) -> RunResult:
     """run_graph's run on one host, or (sides) on the control side of the split."""
@@ -540,6 +563,9 @@ def _run_graph(
         node_params["foxglove"] = {"port": foxglove_port}
         viewers.append("foxglove")
     params_file = out / "params.yaml"
+    if lifecycle_from != "any":
+        for values in node_params.values():
+            values[LIFECYCLE_FROM] = lifecycle_from
     params_file.write_text(params_yaml(params_file_data(node_params, ns, sample_clock=lockstep)))
     env = ros_environment(domain_id, rt_priority if not lockstep else 0, executor)
     for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_ENV):  # the launcher's own node too
@@ -570,6 +596,7 @@ def _run_graph(
     procs: dict[str, NodeProcess] = {}
     codes: dict[str, int] = {}
     monitor: RunMonitor | None = None
+    supervisor: LifecycleSupervisor | None = None
     spinner = SingleThreadedExecutor(context=context)  # the launcher's own node
     try:
         with StopFlag() as stop:
@@ -616,6 +643,15 @@ def _run_graph(
                     raise RunError("interrupted")
                 if record:
                     watch_recorder()
+                assert monitor is not None
+                implausible = monitor.plant.values.get("implausible")
+                if implausible:
+                    monitor.event("error", f"plant: implausible vessel state {implausible}")
+                    raise RunError(
+                        f"the vessel left any plausible state {implausible}: the plant stopped "
+                        "and the run failed (plausible.* bounds; its log "
+                        f"{log_dir / 'plant.log'})"
+                    )
                 for p in list(procs.values()):
                     code = p.popen.poll()
                     if code is None:
@@ -645,7 +681,10 @@ def _run_graph(
                         gone.add(p.name)
 
             def revive() -> None:
-                """Start, configure and activate what exited (on_node_exit respawn)."""
+                """Start, configure and activate what exited (on_node_exit respawn); bring
+                back what left active without the launcher asking."""
+                assert supervisor is not None
+                supervisor.supervise(connect_timeout_s)
                 while pending:
                     name = pending.pop(0)
                     respawns[name] = respawns.get(name, 0) + 1
@@ -681,6 +720,27 @@ def _run_graph(
                     spin()
 
             graph = ManagedGraph(monitor, names, spin)
+
+            def lost(name: str) -> None:  # finalized: its process ends; the exit policy acts
+                proc = procs.get(name)
+                if proc is not None and proc.popen.poll() is None:
+                    os.killpg(proc.popen.pid, signal.SIGTERM)
+
+            def lifecycle_event(level: str, message: str, values: dict[str, Any]) -> None:
+                assert monitor is not None
+                monitor.event(level, message, **values)
+                print(f"[launcher] {message}", file=sys.stderr)
+
+            supervisor = LifecycleSupervisor(
+                monitor,
+                graph,
+                lifecycle_event,
+                explained=lambda name: (
+                    monitor is not None and monitor.report(name).values.get("finished") == "True"
+                ),
+                lost=lost,
+                on_departure=OnDeparture(on_lifecycle_departure),
+            )
             deadline = time.monotonic() + connect_timeout_s
             try:
                 graph.wait_for_services(deadline)
@@ -798,6 +858,7 @@ def _run_graph(
         "omega_hat_max_abs": monitor.report("controller").number("omega_hat_max_abs"),
         "watchdog_events": monitor.plant.integer("watchdog_events"),
         "node_events": monitor.events,
+        "lifecycle_departures": supervisor.departures if supervisor is not None else [],
         "recording": recording,
         "split": split_info,
     }

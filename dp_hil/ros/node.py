@@ -9,7 +9,19 @@ The control plane is ROS's own lifecycle (`ros2 lifecycle get/set`, or the launc
 - activate: refused (FAILURE, so the node stays inactive and the manager retries) until every
   endpoint is matched pairwise with the peers the table requires; then the node works;
 - deactivate: the node's safe state (the plant applies zero thrust); inputs are ignored;
-- cleanup: endpoints destroyed. Diagnostics report; they never command.
+- cleanup: endpoints destroyed;
+- shutdown: the safe state first (as deactivate), then the process exits (a finalized node has
+  nothing left to do; the launcher or `respawn` starts a new one).
+Diagnostics report; they never command. A node that is not active says so (WARN).
+
+Any process on the domain may call a node's lifecycle services. A request for a transition the
+node's state does not have is refused (`success: false`) and logged with the other clients of
+the service (who may have asked: this rclpy hands the callback no requester), never raised into
+the executor. With lifecycle_from manager the node takes transitions only while the graph's
+manager (`dp_hil_launcher` or `lifecycle_manager` of its namespace) is the only client of its
+change_state service; a request while another client is there, or while the clients are not
+known yet, is refused and logged as an ERROR naming them (docs/security.md says what this can
+and cannot tell without DDS-Security).
 
 One source per chain input: a chain topic has one publisher, the node the topic table names, in
 this namespace. Before a message reaches the callback the node checks the subscription's
@@ -22,9 +34,14 @@ is per topic, not per message: while a stranger is there, nothing on that topic 
 Activation waits until every source is identified.
 
 Time: a node's time (its stamp window, its diagnostics' stamps) is its ROS clock: wall time, or
-/clock with use_sim_time. With sample_clock (what `dp-hil run --mode lockstep` sets instead of
-use_sim_time) it is the samples' own time: the plant's is the stamp of its sample in progress,
-a control-side node's the newest stamp it has accepted on a chain input. No node then reads
+/clock with use_sim_time. On the wall clock an input is fresh within the window of the clock as
+it reads now or of the steady wall clock (the wall time at start carried on by the monotonic
+clock), so a step of the wall clock either way cannot wedge the loop (dp_hil.ros.freshness);
+use_sim_time cannot change while the node is active. clock_offset_s (run time only) shifts the
+node's wall clock, to rehearse a clock step without touching the machine's. With
+sample_clock (what `dp-hil run --mode lockstep` sets instead of use_sim_time) it is the
+samples' own time: the plant's is the stamp of its sample in progress, a control-side node's the
+newest stamp it has accepted on a chain input. No node then reads
 /clock (the plant still publishes it, for the bag and for ROS tools): each /clock reader cost
 every step a delivery and a wake-up (docs/performance.md).
 
@@ -49,6 +66,7 @@ import cProfile
 import gc
 import itertools
 import json
+import math
 import os
 import re
 import resource
@@ -63,13 +81,15 @@ from typing import Any, Generic, TypeVar
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.clock import Clock, ClockType
+from lifecycle_msgs.srv import ChangeState
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType, ROSClock
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSPolicyKind, QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -79,6 +99,7 @@ from rclpy.subscription import Subscription
 
 from dp_common.params import EXECUTORS, NodeContract
 from dp_hil.ros.checks import header_problem, value_problem
+from dp_hil.ros.freshness import Freshness, SteadyWall, Verdict
 from dp_hil.ros.param_bridge import ParameterBridge
 from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES, copy_of
 from dp_hil.ros.topics import (
@@ -104,6 +125,21 @@ EXECUTOR_ENV = "DP_HIL_EXECUTOR"
 PROFILE_DIR_ENV = "DP_HIL_PROFILE_DIR"
 CPROFILE_ENV = "DP_HIL_CPROFILE"
 SAMPLE_CLOCK = "sample_clock"
+LIFECYCLE_FROM = "lifecycle_from"
+LIFECYCLE_FROM_CHOICES = ("any", "manager")
+# the nodes that manage a graph's lifecycle (dp-hil run's own node, the lifecycle_manager node)
+MANAGERS = ("dp_hil_launcher", "lifecycle_manager")
+CLOCK_OFFSET = "clock_offset_s"
+CLOCK_OFFSET_DOC = (
+    "HIL rehearsal, set at run time: the node reads its wall clock as the system clock + this "
+    "[s]; a change is a step of its clock (set it on every node at once to rehearse a step of "
+    "the machine's clock, e.g. NTP; on some to rehearse one host's)"
+)
+LIFECYCLE_FROM_DOC = (
+    "who may request lifecycle transitions: any (any client of the lifecycle services) or "
+    "manager (only while the graph's manager, dp_hil_launcher or lifecycle_manager of this "
+    "namespace, is the only client of change_state; see docs/security.md)"
+)
 SAMPLE_CLOCK_DOC = (
     "the node's time is the samples' (the plant: its sample in progress; else the newest "
     "accepted chain input stamp) instead of its ROS clock, so it needs no /clock; "
@@ -147,7 +183,28 @@ class DpNode(LifecycleNode, Generic[T]):
                 f"{name}: {SAMPLE_CLOCK} and use_sim_time exclude each other (the samples are "
                 "the clock, or /clock is)"
             )
-        self._sample_ns: int | None = None  # sample_clock: the newest accepted input stamp
+        self.lifecycle_from = str(
+            self.declare_parameter(
+                LIFECYCLE_FROM,
+                "any",
+                ParameterDescriptor(description=LIFECYCLE_FROM_DOC, read_only=True),
+            ).value
+        )
+        if self.lifecycle_from not in LIFECYCLE_FROM_CHOICES:
+            raise ValueError(
+                f"{name}: parameter {LIFECYCLE_FROM} must be one of "
+                f"{list(LIFECYCLE_FROM_CHOICES)}, got {self.lifecycle_from!r}"
+            )
+        self._clock_offset_ns = 0
+        self.declare_parameter(CLOCK_OFFSET, 0.0, ParameterDescriptor(description=CLOCK_OFFSET_DOC))
+        self._steady_wall = SteadyWall(time.time_ns(), time.monotonic_ns())
+        window = float(getattr(self.params.settings, "input_stamp_window_s", 0.0))
+        self._freshness = Freshness(round(window * 1e9))  # newest_ns: the sample clock
+        self.add_on_set_parameters_callback(self._guard_node_parameters)
+        self.add_post_set_parameters_callback(self._apply_node_parameters)
+        self._lifecycle_request = self._service_change_state.callback
+        self._service_change_state.callback = self._on_change_state
+        self.lifecycle_refusals = 0
         unknown = sorted(
             n
             for n in self._parameter_overrides
@@ -224,21 +281,29 @@ class DpNode(LifecycleNode, Generic[T]):
                 return
             if once and self._seen_through_the_other_reader(topic, serialize_message(msg)):
                 return
-            window = float(getattr(self.settings, "input_stamp_window_s", 0.0))
-            now = self.now_ns() if window > 0.0 and stamp_window else None
-            reason = header_problem(msg, now or 0, window if now is not None else 0.0)
+            reason = header_problem(msg, 0, 0.0)  # a valid stamp, the right frame
             if reason is not None:
                 self._reject(topic, reason)
                 return
-            reason = value_problem(msg)
-            if reason is None:
+            header = getattr(msg, "header", None)
+            verdict, stamp_ns = Verdict.FRESH, 0
+            if header is not None and stamp_window:
+                stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+                verdict, reason = self._judge(stamp_ns)
+                if verdict in (Verdict.STALE, Verdict.FUTURE):
+                    self._reject(topic, reason)
+                    return
+            problem = value_problem(msg)
+            if problem is None:
                 self._rejection_kinds.pop(topic, None)  # an episode of rejections is over
-                if self.sample_clock and row.chain:
-                    stamp = msg.header.stamp
-                    stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-                    self._sample_ns = max(self._sample_ns or 0, stamp_ns)
+                if header is not None and stamp_window and row.chain:
+                    if verdict is Verdict.NEW_TIMELINE:
+                        self.log.warning(f"{topic}: {reason}; restarting from it")
+                        self.new_timeline()
+                    self._freshness.taken(stamp_ns, verdict)
                 callback(msg)
                 return
+            reason = problem
             self._reject(topic, reason)
             if on_invalid is not None:
                 on_invalid(msg)
@@ -281,11 +346,43 @@ class DpNode(LifecycleNode, Generic[T]):
         return SubscriptionEventCallbacks(incompatible_qos=incompatible)
 
     def now_ns(self) -> int | None:
-        """The node's time [ns]: its ROS clock, or with sample_clock the newest sample stamp it
-        has accepted (None before the first: no stamp window yet)."""
+        """The node's time [ns]: its ROS clock (the wall clock + clock_offset_s, or /clock with
+        use_sim_time), or with sample_clock the newest sample stamp it has accepted (None before
+        the first: no stamp window yet)."""
         if self.sample_clock:
-            return self._sample_ns
-        return int(self.get_clock().now().nanoseconds)
+            return self._freshness.newest_ns
+        if self._on_sim_time():
+            return int(self.get_clock().now().nanoseconds)
+        return self.wall_ns()
+
+    def _on_sim_time(self) -> bool:
+        clock = self.get_clock()
+        return isinstance(clock, ROSClock) and clock.ros_time_is_active
+
+    def wall_ns(self) -> int:
+        """The node's wall clock [ns]: the system clock + clock_offset_s."""
+        return time.time_ns() + self._clock_offset_ns
+
+    def clocks_ns(self) -> tuple[int, int] | None:
+        """(the node's clock, the steady wall clock) an input stamp is judged against [ns];
+        None: no clock yet (sample_clock before the first sample). Off the wall clock (sample
+        clock, sim time) both are the node's clock."""
+        now = self.now_ns()
+        if now is None:
+            return None
+        if self.sample_clock or self._on_sim_time():
+            return now, now
+        return now, self._steady_wall.now(time.monotonic_ns())
+
+    def _judge(self, stamp_ns: int) -> tuple[Verdict, str]:
+        clocks = self.clocks_ns()
+        if clocks is None:
+            return Verdict.FRESH, ""
+        return self._freshness.judge(stamp_ns, *clocks)
+
+    def new_timeline(self) -> None:
+        """The samples' clock went back (a clock step, re-anchored): forget what orders inputs
+        by stamp, as after a gap."""
 
     def deliver(self, topic: str, msg: Any) -> None:
         """Hand a message taken from the subscription by hand through the same checks."""
@@ -414,8 +511,113 @@ class DpNode(LifecycleNode, Generic[T]):
         return SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.active = False
+        if self.active:  # shutdown from active: the safe state first
+            self.active = False
+            self.deactivate()
+        self.publish_diagnostics()
         return SUCCESS
+
+    def _on_change_state(
+        self, request: ChangeState.Request, response: ChangeState.Response
+    ) -> ChangeState.Response:
+        """Every ChangeState request, from anyone: one the state has not is refused and logged
+        (rclpy would raise it into the executor and end the process); with lifecycle_from
+        manager, one while a client other than the manager is there too."""
+        asked = request.transition.label or str(request.transition.id)
+        state = self.lifecycle_state()
+        available = {
+            t[0]: t[1]
+            for t in self._state_machine.available_transitions
+            if t[2] == self._state_id()
+        }
+        label = request.transition.label
+        known = label in available.values() if label else request.transition.id in available
+        if not known:
+            self.lifecycle_refusals += 1
+            others = self.lifecycle_clients(exclude_managers=True)
+            self.log.warning(
+                f"refused lifecycle transition {asked!r} in state {state}: it has only "
+                f"{sorted(available.values())}"
+                + (f" (other clients of change_state: {', '.join(others)})" if others else "")
+            )
+            response.success = False
+            return response
+        if self.lifecycle_from == "manager":
+            others = self.lifecycle_clients(exclude_managers=True)
+            managers = len(self.lifecycle_clients()) - len(others)
+            if others or managers != 1:
+                self.lifecycle_refusals += 1
+                why = (
+                    f"other clients of change_state: {', '.join(others)}"
+                    if others
+                    else f"{managers} clients of the graph's manager (need exactly 1)"
+                )
+                self.log.error(
+                    f"refused lifecycle transition {asked!r} (lifecycle_from manager): {why}; "
+                    "only the graph's manager may change this node's state"
+                )
+                response.success = False
+                return response
+        try:
+            result: ChangeState.Response = self._lifecycle_request(request, response)
+        except RuntimeError as exc:  # rcl's RCLError: the state machine refused it
+            self.lifecycle_refusals += 1
+            self.log.warning(f"refused lifecycle transition {asked!r} in state {state}: {exc}")
+            response.success = False
+            return response
+        return result
+
+    def _state_id(self) -> int:
+        return int(self._state_machine.current_state[0])
+
+    def lifecycle_clients(self, exclude_managers: bool = False) -> list[str]:
+        """The clients of this node's change_state service ("ns/node (GID ...)"), from the
+        graph (who may request a transition; the request itself names none)."""
+        topic = f"rq{self.get_fully_qualified_name()}/change_stateRequest"
+        ns = self.get_namespace()
+        found = []
+        for info in self.get_publishers_info_by_topic(topic, no_mangle=True):
+            manager = info.node_name in MANAGERS and info.node_namespace == ns
+            if exclude_managers and manager:
+                continue
+            gid = bytes(info.endpoint_gid[:16]).hex()
+            found.append(f"{info.node_namespace.rstrip('/')}/{info.node_name} (GID {gid})")
+        return found
+
+    def _guard_node_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """ROS's built-in parameters that would break a running node, and the node's own."""
+        for p in params:
+            if p.name == "use_sim_time" and p.value != self.get_parameter("use_sim_time").value:
+                if self.active or self.sample_clock:
+                    why = "while the node is active" if self.active else "with sample_clock"
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f"use_sim_time cannot change {why}: every input would be judged "
+                        "against another clock (deactivate the node first)",
+                    )
+            if p.name == CLOCK_OFFSET:
+                value = p.value
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    return SetParametersResult(
+                        successful=False, reason=f"{CLOCK_OFFSET}: expected a number, got {value!r}"
+                    )
+                if not math.isfinite(value) or abs(value) > 86400.0:
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f"{CLOCK_OFFSET} must be within +-86400 s, got {value!r}",
+                    )
+        return SetParametersResult(successful=True)
+
+    def _apply_node_parameters(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name == CLOCK_OFFSET:
+                offset = round(float(p.value) * 1e9)
+                if offset != self._clock_offset_ns:
+                    self.log.warning(
+                        f"{CLOCK_OFFSET} = {p.value:g} s: this node's wall clock steps by "
+                        f"{(offset - self._clock_offset_ns) * 1e-9:+.3f} s"
+                    )
+                self._clock_offset_ns = offset
 
     def _destroy_endpoints(self) -> None:
         for endpoint in self._endpoints:
@@ -468,7 +670,14 @@ class DpNode(LifecycleNode, Generic[T]):
         """health() with what every node adds: lifecycle, links, input ages, rejected inputs,
         strangers (ERROR)."""
         level, message, values = self.health()
-        values["lifecycle"] = self.lifecycle_state()
+        state = self.lifecycle_state()
+        values["lifecycle"] = state
+        if state != "active":
+            level = max(level, WARN)
+            if not message.startswith(state):
+                message = f"not active ({state}): {message}"
+        if self.lifecycle_refusals:
+            values["lifecycle_refusals"] = self.lifecycle_refusals
         unmatched = self.unmatched()
         if unmatched:
             values["unmatched"] = "; ".join(unmatched)
@@ -665,6 +874,9 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     try:
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            if isinstance(node, DpNode) and node.lifecycle_state() == "finalized":
+                node.log.info("finalized (shutdown transition): the process ends")
+                break
             if hint_at and time.monotonic() > hint_at:
                 hint_at = 0.0
                 if isinstance(node, DpNode) and node.lifecycle_state() == "unconfigured":

@@ -92,8 +92,8 @@ class ParameterBridge(Generic[T]):
             return SetParametersResult(successful=True)
         candidate = dict(self.values)
         candidate.update({p.name: p.value for p in ours})
-        try:
-            settings = self._contract.build(candidate)
+        try:  # the same checks as a scenario's (choices, ranges, the core's config)
+            settings = self._contract.validated(candidate)
         except (ValueError, TypeError) as exc:
             names = ", ".join(p.name for p in ours)
             return SetParametersResult(successful=False, reason=f"{names}: {exc}")

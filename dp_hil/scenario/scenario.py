@@ -41,7 +41,7 @@ import yaml
 from dp_allocation.allocation import AllocationConfig, Feasibility, feasibility
 from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_common.arrays import FloatArray
-from dp_common.params import NodeContract, flat
+from dp_common.params import NodeContract
 from dp_control.params import CONTROLLER, ControllerSettings
 from dp_observer.params import OBSERVER, ObserverSettings
 from dp_plant.params import PLANT, PlantSettings, period_ns
@@ -53,6 +53,8 @@ CONTRACTS: dict[str, NodeContract[Any]] = {
     "allocator": ALLOCATOR,
 }
 OBSERVERS = {"nonlinear": True, "none": False}
+# nodes whose rate_hz is the plant's (the observer's sensor schedule, the controller's gain check)
+RATE_FOLLOWERS = ("observer", "controller")
 # sections whose keys are parameters `<section>.<key>` of the node(s) that have them
 PREFIX_SECTIONS = (
     "gains",
@@ -67,6 +69,7 @@ PREFIX_SECTIONS = (
     "waves",
     "estimator",
     "pid",
+    "plausible",
 )
 _TOP_LEVEL = (
     "name",
@@ -187,20 +190,21 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     for key in ("rate_hz", "duration_s"):
         if key in data:
             p.put("plant", key, data[key], key)
-    if "rate_hz" in data:  # the estimator's sensor schedule is in plant samples
-        p.put("observer", "rate_hz", data["rate_hz"], "rate_hz")
+    if "rate_hz" in data:  # the estimator's sensor schedule and the gains' check follow it
+        for node in RATE_FOLLOWERS:
+            p.put(node, "rate_hz", data["rate_hz"], "rate_hz")
     _sensors(data.get("sensors", "ideal"), p)
 
     vessel = _section(data, "vessel", ("M", "D", "thrusters"))
     model = _section(data, "model", ("M", "D", "thrusters"))
     for matrix in ("M", "D"):
         if matrix in vessel:
-            p.put("plant", f"vessel.{matrix}", flat(vessel[matrix]), f"vessel.{matrix}")
+            p.put("plant", f"vessel.{matrix}", vessel[matrix], f"vessel.{matrix}")
         believed = model.get(matrix, vessel.get(matrix))
         if believed is not None:
             where = f"model.{matrix}" if matrix in model else f"vessel.{matrix} (model default)"
             for node in ("observer", "controller"):
-                p.put(node, f"vessel.{matrix}", flat(believed), where)
+                p.put(node, f"vessel.{matrix}", believed, where)
     physical = (
         _thruster_arrays(vessel["thrusters"], "vessel.thrusters") if "thrusters" in vessel else {}
     )
@@ -386,9 +390,10 @@ class Scenario:
         timing = {
             k: v for k, v in (("duration_s", duration_s), ("rate_hz", rate_hz)) if v is not None
         }
-        # the estimator counts its sensor schedule in plant samples: it follows the rate
-        observer = {} if rate_hz is None else {"rate_hz": rate_hz}
-        return self.with_params({"plant": timing, "observer": observer})
+        # the estimator counts its sensor schedule in plant samples, the controller's gains are
+        # checked at the rate: both follow it
+        follow = {} if rate_hz is None else {"rate_hz": rate_hz}
+        return self.with_params({"plant": timing, **dict.fromkeys(RATE_FOLLOWERS, follow)})
 
 
 def _equal(a: Any, b: Any) -> bool:
@@ -408,6 +413,13 @@ def scenario_from_params(
     if unknown:
         raise ValueError(f"parameters for unknown nodes {sorted(unknown)}")
     values = {node: c.values(params.get(node)) for node, c in CONTRACTS.items()}
+    for node in RATE_FOLLOWERS:  # first: the gains are judged at the controller's rate
+        if values[node]["rate_hz"] != values["plant"]["rate_hz"]:
+            raise ValueError(
+                f"rate_hz: the plant runs at {values['plant']['rate_hz']:g} Hz but the {node} "
+                f"is set for {values[node]['rate_hz']:g} Hz; set rate_hz at the top level (it "
+                f"goes to the plant and to {' and '.join(RATE_FOLLOWERS)})"
+            )
     settings = {node: c.validated(values[node]) for node, c in CONTRACTS.items()}
     if not settings["plant"].duration_s > 0.0:
         raise ValueError("duration_s: a scenario needs a run length > 0 [s]")
@@ -419,12 +431,6 @@ def scenario_from_params(
                     f"/cs2/{node} {spec.name} ...`), not by a scenario (the in-process loop "
                     "has nothing it could act on)"
                 )
-    if values["observer"]["rate_hz"] != values["plant"]["rate_hz"]:
-        raise ValueError(
-            f"rate_hz: the plant runs at {values['plant']['rate_hz']:g} Hz but the observer "
-            f"counts its sensor schedule at {values['observer']['rate_hz']:g} Hz; set rate_hz "
-            "at the top level (it goes to both)"
-        )
     return Scenario(name=name, params=values, description=description, **settings)
 
 

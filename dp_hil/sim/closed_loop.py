@@ -24,11 +24,13 @@ from dp_hil.sim.trajectory import Trajectory
 from dp_observer.driver import NavigationTrack, ObserverTrack, navigate, track
 from dp_plant.environment import PART_NAMES
 from dp_plant.plant import initial_state, plant_step, true_pose
+from dp_plant.plausibility import ImplausibleRun, implausible
 from dp_plant.sensors import measure
 
 
 def simulate(scn: Scenario) -> Trajectory:
-    """Run the scenario for scn.steps samples; returns states 0..N and controls 0..N-1."""
+    """Run the scenario for scn.steps samples; returns states 0..N and controls 0..N-1.
+    Raises ImplausibleRun when the vessel leaves every plausible state (dp_plant.plausibility)."""
     return simulate_with_adaptation(scn)[0]
 
 
@@ -73,6 +75,11 @@ def simulate_with_adaptation(scn: Scenario) -> tuple[Trajectory, FloatArray]:
         tau_cmd[k] = out.tau
         u_cmd[k] = allocate(alloc_cfg, tau_cmd[k]).u
         step = plant_step(plant_cfg, state, u_cmd[k], float(t[k]), dt)
+        reason = implausible(scn.plant.plausible, scn.eta0, step)
+        if reason:  # as the plant node: the run fails, it has no result
+            raise ImplausibleRun(
+                f"the vessel left any plausible state at t = {t[k]:.3f} s: {reason}"
+            )
         u_applied[k], tau_applied[k], d_true[k] = step.u_applied, step.tau_applied, step.d
         environment[k] = step.environment
         if scn.observer_thrust == "applied":

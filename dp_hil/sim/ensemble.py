@@ -30,6 +30,7 @@ from dp_hil.sim.trajectory import Trajectory
 from dp_observer.driver import NavigationTrack, ObserverTrack, navigate, track
 from dp_plant.environment import PART_NAMES
 from dp_plant.plant import initial_state, plant_step, true_pose
+from dp_plant.plausibility import ImplausibleRun, implausible
 from dp_plant.sensors import measure
 
 
@@ -112,6 +113,8 @@ def simulate_ensemble(members: Sequence[Scenario]) -> list[Trajectory]:
     est_cfg = stack([m.observer.estimator for m in members], "estimator")
     seeds = np.array([m.plant.seed for m in members])
     eta_d = np.stack([m.eta_d for m in members])
+    eta0 = np.stack([m.eta0 for m in members])
+    bounds = stack([m.plant.plausible for m in members], "plausible")
     state = stack(
         [initial_state(m.plant.config, m.eta0, m.nu0, m.plant.seed) for m in members],
         "state",
@@ -140,6 +143,11 @@ def simulate_ensemble(members: Sequence[Scenario]) -> list[Trajectory]:
         tau_cmd[:, k] = out.tau
         u_cmd[:, k] = allocate(alloc_cfg, tau_cmd[:, k]).u
         step = plant_step(plant_cfg, state, u_cmd[:, k], float(t[k]), dt)
+        reason = implausible(bounds, eta0, step)
+        if reason:
+            raise ImplausibleRun(
+                f"the vessel left any plausible state at t = {t[k]:.3f} s: {reason}"
+            )
         u_applied[:, k], tau_applied[:, k], d_true[:, k] = (
             step.u_applied,
             step.tau_applied,
