@@ -2,7 +2,9 @@
 
 Publishes control/wrench (the generalized force demand) with the stamp of its inputs. The
 setpoint comes from the `setpoint` topic (two readers: transient-local and volatile) or, until
-one arrives, from the initial_setpoint parameter (NaN: hold the first measured pose). Inputs
+one arrives, from the initial_setpoint parameter (NaN: hold the first measured pose). Every
+setpoint it acts on goes out on control/setpoint (latched), stamped with the first sample it is
+used for: the bag keeps what the controller did, whoever sent it and however briefly. Inputs
 further apart than max_gap_periods sample periods (the period: the shortest step seen) are a
 gap: logged, counted on /diagnostics, and the controller restarts its fuzzy weights and
 reference model (`controller.restarted`) instead of adapting over the gap.
@@ -24,13 +26,21 @@ from dp_hil.ros.conversions import (
     WORLD_FRAME,
     eta_from_pose,
     nu_from_twist,
+    pose_msg,
     stamp_ns,
     tau_from_wrench,
     wrench_msg,
 )
 from dp_hil.ros.node import OK, WARN, DpNode, run_node
 from dp_hil.ros.qos import SETPOINT_LIVE_QOS
-from dp_hil.ros.topics import CONTROL_WRENCH, DISTURBANCE_ESTIMATE, POSE, SETPOINT, TWIST
+from dp_hil.ros.topics import (
+    CONTROL_SETPOINT,
+    CONTROL_WRENCH,
+    DISTURBANCE_ESTIMATE,
+    POSE,
+    SETPOINT,
+    TWIST,
+)
 
 _MAX_PENDING = 1000
 
@@ -42,6 +52,7 @@ class ControllerNode(DpNode[ControllerSettings]):
 
     def configure(self) -> None:
         self._pub = self.publisher(CONTROL_WRENCH)
+        self._setpoint_pub = self.publisher(CONTROL_SETPOINT)
         self.subscription(POSE, self._input(POSE, eta_from_pose))
         self.subscription(TWIST, self._input(TWIST, nu_from_twist))
         self.subscription(DISTURBANCE_ESTIMATE, self._input(DISTURBANCE_ESTIMATE, tau_from_wrench))
@@ -76,6 +87,7 @@ class ControllerNode(DpNode[ControllerSettings]):
         self._compute_ms: deque[float] = deque(maxlen=1000)
         self._rejected_setpoints = 0
         self._last_eta: np.ndarray | None = None  # the pose of the last computed sample
+        self._echoed: np.ndarray | None = None  # the setpoint last sent on control/setpoint
         self._period_ns: int | None = None  # the shortest step between computed stamps
         self._gaps = 0
         self._last_gap_s = 0.0
@@ -123,6 +135,9 @@ class ControllerNode(DpNode[ControllerSettings]):
             self._eta_d = eta.copy()
             self.log.info(f"no setpoint yet: holding {np.round(eta, 4).tolist()}")
         self._check_gap(stamp)
+        if self._echoed is None or not np.array_equal(self._echoed, self._eta_d):
+            self._echoed = np.array(self._eta_d, dtype=float)
+            self._setpoint_pub.publish(pose_msg(self._echoed, stamp))
         out, self._state = controller_step(
             self.settings.config, self._state, stamp * 1e-9, eta, nu, d_hat, self._eta_d
         )

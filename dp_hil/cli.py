@@ -77,6 +77,13 @@ def _dashboard(text: str) -> str | None:
     return text
 
 
+def _keystore(secure: str | None, out: Path) -> Path | None:
+    """--secure's keystore: the one given, or <out>/keystore (made by the launcher)."""
+    if secure is None:
+        return None
+    return out / "keystore" if secure == "auto" else Path(secure)
+
+
 FAILED_MARK = "FAILED.txt"  # in a run's folder: the run did not finish, and why
 
 
@@ -109,8 +116,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             foxglove_port=args.foxglove,
             lifecycle_from=args.lifecycle_from,
             on_lifecycle_departure=args.on_lifecycle_departure,
+            secure=_keystore(args.secure, out),
         )
     except RunError as exc:
+        if str(exc).startswith("--secure:"):  # nothing ran: a usage problem of this machine
+            print(f"dp-hil run: error: {exc}", file=sys.stderr)
+            return 2
         print(f"dp-hil run: error: {exc}", file=sys.stderr)
         if out.is_dir():  # what the run left (logs, a partial bag) is kept, marked as failed
             (out / FAILED_MARK).write_text(f"dp-hil run did not finish:\n{exc}\n")
@@ -697,6 +708,16 @@ def build_parser() -> argparse.ArgumentParser:
         default="any",
         help="who may change a node's lifecycle state: any client (default) or only the "
         "launcher (a request while another client is there is refused; docs/security.md)",
+    )
+    p_run.add_argument(
+        "--secure",
+        nargs="?",
+        const="auto",
+        default=None,
+        metavar="KEYSTORE",
+        help="run every process under DDS-Security (enclave /dp_hil, Enforce) with this "
+        "keystore (default <out>/keystore, made if missing): strangers can neither read nor "
+        "command; needs a Fast DDS with security (tools/secure_middleware.sh, docs/security.md)",
     )
     p_run.add_argument(
         "--on-disk-full",

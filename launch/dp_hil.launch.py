@@ -15,6 +15,9 @@ Arguments (`ros2 launch dp_hil dp_hil.launch.py --show-args`):
   rt_priority:=auto     SCHED_FIFO priority of the four nodes: auto = 10 in realtime (as
                         `dp-hil run`; a `ros2` command starting beside them on a small machine
                         no longer stalls the loop), 0 in lockstep; 0 = normal scheduling
+  on_departure:=restore a node that leaves active without lifecycle_manager asking (anyone's
+                        `ros2 lifecycle set`): restore it, or report (an ERROR only: e.g. to
+                        pause the plant by hand with `ros2 lifecycle set /cs2/plant deactivate`)
 
 Starts the same four node executables as `dp-hil run`, with the same parameter file the
 launcher would write for the paper scenario (`dp-hil params config/scenarios/paper.yaml
@@ -134,7 +137,12 @@ def generate_launch_description() -> LaunchDescription:
             executable=MANAGER,
             name=MANAGER,
             namespace=namespace,
-            parameters=[{"node_names": [*EXECUTABLES, *extra]}],
+            parameters=[
+                {
+                    "node_names": [*EXECUTABLES, *extra],
+                    "on_departure": LaunchConfiguration("on_departure"),
+                }
+            ],
             output="screen",
             additional_env=local_dds,
             condition=condition,
@@ -172,6 +180,11 @@ def generate_launch_description() -> LaunchDescription:
                 default_value="auto",
                 description="SCHED_FIFO priority of the four nodes (auto: 10 in realtime, 0 in "
                 "lockstep, from the params file; 0: normal scheduling)",
+            ),
+            DeclareLaunchArgument(
+                "on_departure",
+                default_value="restore",
+                description="a node that leaves active unasked: restore it, or report it only",
             ),
             recorder,
             foxglove,

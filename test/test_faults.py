@@ -7,8 +7,13 @@ test run (and written to runs/fault_table.md).
 Faults: kill -9 of the observer, the controller and the allocator (respawned by the launcher),
 SIGSTOP/SIGCONT of the controller for 2 s, a stranger commanding the thrusters, the plant's
 injected sensor faults (NaN, absurd, zero quaternion, stale and future stamps), NaN and absurd
-setpoints. kill -9 of the plant and of the recorder, and a full disk, end a run: their own tests
-(here, test_disk_full.py) add their rows.
+setpoints; what is not a topic (issue 22): a stranger's lifecycle requests (a deactivate of the
+controller, an invalid configure of the plant), a hit-and-run stranger on thrust/command, run-time
+parameters beyond the physics (a gain the rate cannot carry, use_sim_time, an absurd
+disturbance, an unknown fault name). A second run (the launcher only reporting lifecycle
+departures) pauses the plant 10 s and steps every node's wall clock +10 s and back. kill -9 of
+the plant and of the recorder, a full disk and an implausible vessel end a run: their own tests
+add their rows.
 """
 
 from __future__ import annotations
@@ -27,6 +32,8 @@ from typing import Any
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import Log
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -65,7 +72,9 @@ PERIOD = 1.0 / RATE_HZ
 # thrust the vessel drifts at about |d| / m = 0.05 m/s^2, so a 5 s outage moves it ~0.6 m.
 BOUND_M = 2.0
 SETTLED = 10  # samples in a row with the allocator's command: control is back
-TABLE: list[str] = []  # the table's lines, filled by the tests
+TABLE: list[str] = []  # the table's lines, filled by _write_table from SECTIONS
+# the rows of each run, in the table's order: the faults run, the time run, the runs that end
+SECTIONS: dict[str, list[str]] = {"faults": [], "time": [], "ends": []}
 NOTES: list[str] = []  # lines under it
 TABLE_HEADER = (
     "| fault | detection | reaction | control back after | lost |",
@@ -92,6 +101,7 @@ class Lab:
     """What the test process sees of the running graph."""
 
     node: Node
+    ns: str
     stamps: list[tuple[int, float]] = field(default_factory=list)  # truth/pose (stamp, t)
     commands: dict[int, list[np.ndarray]] = field(default_factory=dict)  # stamp -> efforts
     applied: dict[int, np.ndarray] = field(default_factory=dict)  # thrust/applied stamp -> tau
@@ -100,9 +110,30 @@ class Lab:
     poses: list[np.ndarray] = field(default_factory=list)
     outputs_finite: bool = True
     evil: Any = None
+    answers: list[tuple[str, Any]] = field(default_factory=list)  # (what, future) of requests
+    clients: dict[tuple[str, str], Any] = field(default_factory=dict)  # (kind, node) -> client
+    timers: list[Any] = field(default_factory=list)
+    cleanup: list[Callable[[], Any]] = field(default_factory=list)
 
     def t0(self) -> float | None:
         return self.stamps[0][1] if self.stamps else None
+
+    def client(self, kind: str, path: str) -> Any:
+        """A lifecycle or parameter client of the node at path, made once: made long before
+        its first request, it is matched both ways (rmw drops the answer to a client whose
+        reader the service has not matched yet)."""
+        key = (kind, path)
+        if key not in self.clients:
+            if kind == "lifecycle":
+                self.clients[key] = self.node.create_client(ChangeState, f"{path}/change_state")
+            else:
+                self.clients[key] = AsyncParameterClient(self.node, path)
+        return self.clients[key]
+
+    def prepare(self, ns: str) -> None:
+        for node in ("plant", "observer", "controller", "allocator"):
+            self.client("lifecycle", f"{ns}/{node}")
+            self.client("parameters", f"{ns}/{node}")
 
 
 def _pids(module: str, ns: str = NS) -> list[int]:
@@ -130,7 +161,7 @@ def _signal(module: str, sig: int) -> Callable[[Lab], None]:
 
 def _sensor_fault(kind: str) -> Callable[[Lab], None]:
     def set_fault(lab: Lab) -> None:
-        client = AsyncParameterClient(lab.node, f"{NS}/plant")
+        client = lab.client("parameters", f"{lab.ns}/plant")
         client.wait_for_services(5.0)
         client.set_parameters([Parameter("inject_sensor_fault", value=kind)])
 
@@ -153,6 +184,73 @@ def _stranger_on(lab: Lab) -> None:
 def _stranger_off(lab: Lab) -> None:
     pub, lab.evil = lab.evil, None
     lab.node.destroy_publisher(pub)
+
+
+def _hit_and_run_on(lab: Lab) -> None:
+    """A stranger that creates a thrust/command publisher, sends one command and destroys it,
+    again and again (issue 22, case 7)."""
+    names = ["stern_port", "stern_starboard", "bow"]
+    lab.evil = "hit-and-run"
+    held: list[Any] = []
+
+    def strike() -> None:
+        if lab.evil != "hit-and-run":
+            return
+        pub = lab.node.create_publisher(JointState, f"{NS}/thrust/command", CHAIN_QOS)
+        for stamp, _ in lab.stamps[-1:]:
+            pub.publish(joint_state_msg(names, [9.0, 9.0, 9.0], stamp))
+        held.append(pub)
+        while len(held) > 1:  # the previous one goes: at most one is there at a time
+            lab.node.destroy_publisher(held.pop(0))
+
+    lab.timers.append(lab.node.create_timer(PERIOD, strike))
+    lab.cleanup.append(lambda: [lab.node.destroy_publisher(p) for p in held])
+
+
+def _hit_and_run_off(lab: Lab) -> None:
+    lab.evil = None
+    for undo in lab.cleanup:
+        undo()
+    lab.cleanup.clear()
+
+
+def _lifecycle(node: str, transition: int) -> Callable[[Lab], None]:
+    """A ChangeState request from the probe (a stranger to the graph), as `ros2 lifecycle set`
+    or `ros2 service call` sends it; the answer is not waited for."""
+
+    def request(lab: Lab) -> None:
+        client = lab.client("lifecycle", f"{lab.ns}/{node}")
+        client.wait_for_service(timeout_sec=5.0)
+        msg = ChangeState.Request()
+        msg.transition.id = transition
+        lab.answers.append((f"{node} transition {transition}", client.call_async(msg)))
+
+    return request
+
+
+def _parameter(node: str, **values: Any) -> Callable[[Lab], None]:
+    """`ros2 param set` on a running node, the answer kept in lab.answers."""
+
+    def set_it(lab: Lab) -> None:
+        client = lab.client("parameters", f"{lab.ns}/{node}")
+        client.wait_for_services(5.0)
+        params = [Parameter(k.replace("__", "."), value=v) for k, v in values.items()]
+        lab.answers.append((f"{node} {values}", client.set_parameters(params)))
+
+    return set_it
+
+
+def _clock_step(offset_s: float) -> Callable[[Lab], None]:
+    """Every loop node's wall clock stepped at once (clock_offset_s), as an NTP step of the
+    machine would: the machine's own clock is not touched."""
+
+    def step(lab: Lab) -> None:
+        params = [Parameter("clock_offset_s", value=offset_s)]
+        for node in ("plant", "observer", "controller", "allocator"):
+            client = lab.client("parameters", f"{lab.ns}/{node}")
+            lab.answers.append((f"{node} clock_offset_s {offset_s}", client.set_parameters(params)))
+
+    return step
 
 
 def _bad_setpoints(lab: Lab) -> None:
@@ -191,25 +289,74 @@ FAULTS = (
           "samples rejected: no estimate, zero thrust (watchdog)"),
     Fault("NaN / 1e6 m / inf setpoints", 62.0, _bad_setpoints, None, 0.0,
           ("rejected input", "setpoint ignored"), "refused, the old setpoint kept", False),
+    Fault("a stranger's lifecycle deactivate of the controller", 65.0,
+          _lifecycle("controller", Transition.TRANSITION_DEACTIVATE), None, 0.0,
+          ("without the manager asking",),
+          "the launcher brings it back (ERROR naming the requester /fault_probe)"),
+    Fault("a stranger's invalid configure of the active plant", 69.0,
+          _lifecycle("plant", Transition.TRANSITION_CONFIGURE), None, 0.0,
+          ("refused lifecycle transition",), "refused (success: false); the plant goes on",
+          False),
+    Fault("hit-and-run stranger on thrust/command 4 s (a new publisher per command)", 71.0,
+          _hit_and_run_on, _hit_and_run_off, 4.0, ("stranger on",),
+          "never applied; the one-source rule holds zero thrust while it comes and goes: a "
+          "denial only DDS-Security stops (--secure)"),
+    Fault("gains.K1 = 1e4 at run time", 80.0,
+          _parameter("controller", gains__K1=[1e4, 1e4, 1e4]), None, 0.0,
+          ("refused parameter change gains.K1",),
+          "refused: the sampled loop at 20 Hz would be unstable", False),
+    Fault("use_sim_time = true on the active controller", 81.0,
+          _parameter("controller", use_sim_time=True), None, 0.0,
+          ("use_sim_time cannot change while the node is active",), "refused", False),
+    Fault("disturbance.d = 1e300 on the plant", 82.0,
+          _parameter("plant", disturbance__d=[1e300, 1.0, 0.1]), None, 0.0,
+          ("not a sea",), "refused: beyond 1 g of the hull", False),
+    Fault("inject_sensor_fault = bogus", 83.0, _parameter("plant", inject_sensor_fault="bogus"),
+          None, 0.0, ("must be one of",), "refused: not a fault the plant knows", False),
 )  # fmt: skip
-DURATION_S = 68.0
+DURATION_S = 86.0
+# the second run: the plant paused 10 s by hand (the launcher only reports it), then every
+# node's wall clock stepped +10 s and back (-10 s)
+TIME_NS = "/faults_time"
+TIME_FAULTS = (
+    Fault("plant deactivated 10 s by hand, then activated", 4.0,
+          _lifecycle("plant", Transition.TRANSITION_DEACTIVATE),
+          _lifecycle("plant", Transition.TRANSITION_ACTIVATE), 10.0,
+          ("without the manager asking",),
+          "zero thrust over the pause; stamps continue on the wall clock at once; the control "
+          "side restarts its estimators over the gap"),
+    Fault("wall clock +10 s on every node", 22.0, _clock_step(10.0), None, 0.0,
+          ("wall clock steps by +10",), "stamps re-anchored by the plant; inputs judged "
+          "against the steady clock meanwhile", False),
+    Fault("wall clock -10 s on every node (back)", 30.0, _clock_step(0.0), None, 0.0,
+          ("wall clock steps by -10",), "stamps re-anchored; the control side starts a new "
+          "timeline", False),
+)  # fmt: skip
+TIME_DURATION_S = 38.0
 
 
-@pytest.fixture(scope="module")
-def campaign(tmp_path_factory: pytest.TempPathFactory, domain_id: int) -> Iterator[Any]:
-    """One realtime run with every fault of FAULTS injected at its time; yields the run's
-    result, the test process's view of it, and the faults with their wall times."""
+def _run_with_faults(
+    faults: tuple[Fault, ...],
+    duration_s: float,
+    ns: str,
+    out: Path,
+    domain_id: int,
+    probe: str = "fault_probe",
+    **run: Any,
+) -> Iterator[tuple[dict[str, Any], Lab]]:
+    """One realtime run of the paper's station keeping with every fault injected at its time;
+    yields (the run's result or error, the test process's view of it). Each fault's clear
+    comes `duration` after its injection."""
     data = merged(read_scenario_data(PAPER), {"initial": {"x": 10.0, "y": 10.0, "psi_deg": 0.0}})
-    scn = scenario_from_dict(data, "paper_station_keeping").with_timing(DURATION_S, RATE_HZ)
-    out = tmp_path_factory.mktemp("faults")
+    scn = scenario_from_dict(data, "paper_station_keeping").with_timing(duration_s, RATE_HZ)
     box: dict[str, Any] = {}
     done = threading.Event()
 
     with private_context(domain_id) as ctx:
-        node = Node("fault_probe", context=ctx)
+        node = Node(probe, context=ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
-        lab = Lab(node)
+        lab = Lab(node, ns)
 
         def on_truth(msg: PoseStamped) -> None:
             lab.stamps.append((stamp_ns(msg), time.monotonic()))
@@ -226,28 +373,30 @@ def campaign(tmp_path_factory: pytest.TempPathFactory, domain_id: int) -> Iterat
             lab.outputs_finite &= all(math.isfinite(v) for v in _numbers(msg))
 
         def on_log(msg: Log) -> None:
-            if msg.name.startswith(NS.strip("/") + ".") and msg.level >= Log.WARN:
+            if msg.name.startswith(ns.strip("/") + ".") and msg.level >= Log.WARN:
                 lab.logs.append((time.monotonic(), msg.name, msg.msg))
 
-        node.create_subscription(PoseStamped, f"{NS}/truth/pose", on_truth, CHAIN_QOS)
-        node.create_subscription(JointState, f"{NS}/thrust/command", on_command, CHAIN_QOS)
-        node.create_subscription(WrenchStamped, f"{NS}/thrust/applied", on_applied, CHAIN_QOS)
+        node.create_subscription(PoseStamped, f"{ns}/truth/pose", on_truth, CHAIN_QOS)
+        node.create_subscription(JointState, f"{ns}/thrust/command", on_command, CHAIN_QOS)
+        node.create_subscription(WrenchStamped, f"{ns}/thrust/applied", on_applied, CHAIN_QOS)
         lab.B = np.asarray(scn.plant.config.B)
         for topic, kind in (("state/pose", PoseStamped), ("control/wrench", WrenchStamped)):
-            node.create_subscription(kind, f"{NS}/{topic}", on_output, CHAIN_QOS)
+            node.create_subscription(kind, f"{ns}/{topic}", on_output, CHAIN_QOS)
         rosout = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         node.create_subscription(Log, "/rosout", on_log, rosout)
 
         def inject() -> None:
             """Spin the probe and inject each fault at its time (the launcher, which must
             own the main thread for its signal handlers, runs the graph meanwhile)."""
-            pending = list(FAULTS)
+            pending = list(faults)
             clearing: list[Fault] = []
             while not done.is_set():
                 executor.spin_once(timeout_sec=0.01)
                 t0 = lab.t0()
                 if t0 is None:
                     continue
+                if not lab.clients:
+                    lab.prepare(ns)
                 now = time.monotonic() - t0
                 for fault in [f for f in pending if now >= f.start]:
                     pending.remove(fault)
@@ -264,17 +413,40 @@ def campaign(tmp_path_factory: pytest.TempPathFactory, domain_id: int) -> Iterat
         thread = threading.Thread(target=inject, daemon=True)
         thread.start()
         try:
-            box["result"] = run_graph(scn, "realtime", out, domain_id, NS, progress=None)
+            box["result"] = run_graph(scn, "realtime", out, domain_id, ns, progress=None, **run)
         except RunError as exc:
             box["error"] = exc
         finally:
             done.set()
             thread.join(10.0)
-        for fault in FAULTS:
+        for fault in faults:
             fault.cleared_at = fault.cleared_at or fault.at
         yield box, lab
         executor.shutdown()
         node.destroy_node()
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory: pytest.TempPathFactory, domain_id: int) -> Iterator[Any]:
+    """One realtime run with every fault of FAULTS injected at its time."""
+    out = tmp_path_factory.mktemp("faults")
+    yield from _run_with_faults(FAULTS, DURATION_S, NS, out, domain_id)
+
+
+@pytest.fixture(scope="module")
+def time_campaign(tmp_path_factory: pytest.TempPathFactory, domain_id: int) -> Iterator[Any]:
+    """The run of TIME_FAULTS: the launcher reports lifecycle departures but leaves the plant
+    where it was sent (an operator's pause)."""
+    out = tmp_path_factory.mktemp("faults_time")
+    yield from _run_with_faults(
+        TIME_FAULTS,
+        TIME_DURATION_S,
+        TIME_NS,
+        out,
+        domain_id,
+        probe="time_probe",
+        on_lifecycle_departure="report",
+    )
 
 
 def _numbers(msg: Any) -> Iterator[float]:
@@ -327,15 +499,11 @@ def _row(fault: Fault, lab: Lab, until: float) -> tuple[str, float | None, float
     return row, detected, back, len(window)
 
 
-def test_every_fault_is_detected_reacted_to_and_recovered_from(campaign: Any) -> None:
-    box, lab = campaign
-    assert "error" not in box, box.get("error")
-    result: RunResult = box["result"]
-    events = result.metrics["graph"]["node_events"]
-    respawned = {e["node"] for e in events if "respawned" in e["message"]}
-    assert respawned == {"observer", "controller", "allocator"}, events
+def _rows(faults: tuple[Fault, ...], lab: Lab) -> list[str]:
+    """Each fault's table row, asserting it was detected within 3 s and control was back
+    within 10 s (and, for a fault that does not interrupt the loop, that it lost <= 2)."""
     rows = []
-    for fault, following in zip(FAULTS, [*FAULTS[1:], None], strict=True):
+    for fault, following in zip(faults, [*faults[1:], None], strict=True):
         until = following.at if following is not None else math.inf
         row, detected, back, lost = _row(fault, lab, until)
         rows.append(row)
@@ -343,7 +511,56 @@ def test_every_fault_is_detected_reacted_to_and_recovered_from(campaign: Any) ->
         assert back is not None and back < 10.0, (fault.name, row)
         if not fault.interrupts:
             assert lost <= 2, row  # the loop went on (dead reckoning, or nothing to do)
-    TABLE[:0] = [*TABLE_HEADER, *rows]  # before the rows of the tests that end a run
+    return rows
+
+
+def _answers(lab: Lab) -> list[Any]:
+    """The results of the requests made to the graph, in order (ChangeState: success;
+    set_parameters: the result of the one parameter set)."""
+    out = []
+    for what, future in lab.answers:
+        assert future.done(), f"never answered: {what}"
+        result = future.result()
+        out.append(result.success if hasattr(result, "success") else result.results[0])
+    return out
+
+
+def test_every_fault_is_detected_reacted_to_and_recovered_from(campaign: Any) -> None:
+    box, lab = campaign
+    assert "error" not in box, box.get("error")
+    result: RunResult = box["result"]
+    events = result.metrics["graph"]["node_events"]
+    respawned = {e["node"] for e in events if "respawned" in e["message"]}
+    assert respawned == {"observer", "controller", "allocator"}, events
+    (departure,) = result.metrics["graph"]["lifecycle_departures"]
+    assert departure["node"] == "controller" and departure["state"] == "inactive"
+    assert departure["requested_by"] == ["/fault_probe"] and departure["back_after_s"] < 1.0
+    deactivated, configured, *refused = _answers(lab)
+    assert deactivated is True and configured is False  # done (then undone); refused
+    assert [r.successful for r in refused] == [False] * 4, [r.reason for r in refused]
+    SECTIONS["faults"][:] = _rows(FAULTS, lab)
+    _write_table()
+
+
+def test_a_pause_of_any_length_and_clock_steps_either_way_do_not_wedge_the_loop(
+    time_campaign: Any,
+) -> None:
+    """Issue 22, case 8: the plant deactivated 10 s by hand, then activated: the loop is back
+    within a few periods (the stamps continue on the wall clock); every node's wall clock
+    stepped +10 s, then -10 s: the loop goes on (at most 2 samples lost)."""
+    box, lab = time_campaign
+    assert "error" not in box, box.get("error")
+    result: RunResult = box["result"]
+    assert result.exit_codes == dict.fromkeys(result.exit_codes, 0)
+    assert all(_answers(lab)), "a pause or a clock step was refused"
+    rows = _rows(TIME_FAULTS, lab)
+    pause = TIME_FAULTS[0]
+    _, _, back, _ = _row(pause, lab, TIME_FAULTS[1].at)
+    assert back is not None and back < 5 * PERIOD, rows[0]  # a few periods after activation
+    departures = result.metrics["graph"]["lifecycle_departures"]
+    assert {d["state"] for d in departures if d["node"] == "plant"} == {"inactive", "active"}
+    assert lab.outputs_finite
+    SECTIONS["time"][:] = rows
     _write_table()
 
 
@@ -412,10 +629,35 @@ def test_kill_9_of_the_plant_or_the_recorder_ends_the_run_and_leaves_a_valid_bag
     else:
         assert bag.complete  # the recorder closed it when the run was stopped
     state = "complete" if bag.complete else "readable, repaired"
-    TABLE.append(
+    SECTIONS["ends"].append(
         f"| kill -9 {victim} | {ended - killed[0]:.2f} s to the run's end | the run stops: "
         f"every process stopped, an error naming it | - (not respawned) | bag {state} up to "
         f"the kill: {poses} samples |"
+    )
+    _write_table()
+
+
+def test_a_vessel_that_leaves_every_plausible_state_fails_the_run_naming_why(
+    tmp_path: Path, domain_id: int
+) -> None:
+    """Issue 22, case 6 / deliverable 4: the plant stops (zero thrust) and the run fails with
+    the reason, every process stopped; here the bound is 1 m and the setpoint 7 m away."""
+    data = merged(read_scenario_data(PAPER), {"plausible": {"max_distance_m": 1.0}})
+    scn = scenario_from_dict(data, "paper").with_timing(10.0, RATE_HZ)
+    ns = "/implausible"
+    started = time.monotonic()
+    with pytest.raises(RunError, match=r"left any plausible state at t = .* from its start") as err:
+        run_graph(scn, "lockstep", tmp_path, domain_id, ns, progress=None)
+    assert not _pids("dp_plant.plant_node", ns)  # every process stopped
+    log = (tmp_path / "logs" / "plant.log").read_text()
+    assert "[FATAL]" in log and "the run fails" in log
+    bag = read_bag(next((tmp_path / "bag").glob("*.mcap")))
+    assert bag.complete
+    reason = str(err.value).split(":")[1].strip().split(";")[0]
+    SECTIONS["ends"].append(
+        f"| the vessel beyond plausible.max_distance_m (1 m; lockstep) | "
+        f"{time.monotonic() - started:.2f} s to the run's end | the plant stops (zero thrust, "
+        f"FATAL), the run fails: `{reason}` | - | bag complete up to then |"
     )
     _write_table()
 
@@ -474,7 +716,7 @@ def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
     said = re.search(r"\[ERROR\] \[(\d+\.\d+)\] \[[\w.]+\]: bag closed early", log)
     assert said is not None, log[-2000:]
     detected = float(said.group(1)) - full_at[0]
-    TABLE.append(
+    SECTIONS["ends"].append(
         f"| full disk under the recorder (--on-disk-full {policy}) | {detected:.2f} s "
         f"| {reaction} | - | recorded up to the fill: {poses} of {scn.steps + 1} "
         "samples, none missing before it |"
@@ -483,6 +725,7 @@ def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
 
 
 def _write_table() -> None:
+    TABLE[:] = [*TABLE_HEADER, *(row for rows in SECTIONS.values() for row in rows)]
     Path("runs").mkdir(exist_ok=True)
     Path("runs/fault_table.md").write_text("\n".join([*TABLE, "", *NOTES]) + "\n")
 

@@ -397,15 +397,19 @@ def test_lockstep_graph_reproduces_the_pid_baseline(tmp_path: Path, domain_id: i
 def test_a_setpoint_changed_mid_run_is_analysed_like_with_like(
     tmp_path: Path, domain_id: int
 ) -> None:
-    """An operator's new setpoint during `dp-hil run`: the run ends rc 0 and the bag's metrics
-    equal the live run's against the setpoint the bag ends with (it was exit 1 before)."""
+    """An operator's new setpoint during `dp-hil run`, sent as `ros2 topic pub --once` does (a
+    volatile publisher, one message, gone at once): the run ends rc 0, the bag's metrics equal
+    the live run's against the setpoint the bag ends with, and the bag holds every setpoint the
+    controller acted on (control/setpoint), stamped with the sample it took effect at."""
     import subprocess
     import sys
 
     from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import deserialize_message
 
-    from dp_hil.ros.conversions import pose_msg
-    from dp_hil.ros.qos import SETPOINT_QOS
+    from dp_hil.bag.bagfile import read_bag
+    from dp_hil.ros.conversions import eta_from_pose, pose_msg
+    from dp_hil.ros.qos import SETPOINT_LIVE_QOS
 
     env = {**os.environ, **ros_environment(domain_id, 0)}
     cmd = [sys.executable, "-m", "dp_hil", "run", str(PAPER), "--mode", "lockstep"]
@@ -418,10 +422,12 @@ def test_a_setpoint_changed_mid_run_is_analysed_like_with_like(
             node = Node("operator", namespace="/spc", context=ctx)
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)
-            pub = node.create_publisher(PoseStamped, "setpoint", SETPOINT_QOS)
-            assert spin_until(executor, lambda: pub.get_subscription_count() >= 2, 60.0)
+            pub = node.create_publisher(PoseStamped, "setpoint", SETPOINT_LIVE_QOS)
+            assert spin_until(executor, lambda: pub.get_subscription_count() >= 1, 60.0)
             time.sleep(2.0)  # the run is under way
             pub.publish(pose_msg([8.0, 9.0, 0.2], 0))
+            spin_until(executor, lambda: False, 0.2)
+            node.destroy_publisher(pub)
             out, _ = proc.communicate(timeout=120)
             executor.shutdown()
             node.destroy_node()
@@ -431,6 +437,61 @@ def test_a_setpoint_changed_mid_run_is_analysed_like_with_like(
     assert proc.returncode == 0, out
     assert "metrics read back from the bag equal the live run" in out, out
     np.testing.assert_allclose(load_run(tmp_path / "run" / "bag").eta_d, [8.0, 9.0, 0.2])
+    taken = [
+        deserialize_message(m.data, PoseStamped)
+        for m in read_bag(tmp_path / "run" / "bag").by_topic("/spc/control/setpoint")
+    ]
+    assert len(taken) == 2  # the scenario's, then the operator's
+    np.testing.assert_allclose(eta_from_pose(taken[0]), [10.0, 10.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(eta_from_pose(taken[1]), [8.0, 9.0, 0.2], atol=1e-12)
+    assert stamp_ns(taken[0]) == 0 and stamp_ns(taken[1]) > 0  # the sample it took effect at
+
+
+def test_lifecycle_manager_on_a_finished_graph_stops_with_every_process_exiting_0(
+    tmp_path: Path, domain_id: int
+) -> None:
+    """Issue 22, case 2: the four nodes and `lifecycle_manager` started as `ros2 run` starts
+    them, with a params file whose plant has duration_s > 0 (what `dp-hil params` writes):
+    the plant finishes and deactivates itself, the manager accepts it (no bring-back); SIGINT
+    to the manager then sends no deactivate to the inactive plant; SIGINT to the nodes; every
+    process exits 0 and no log has a FATAL."""
+    import signal
+
+    scn = load_scenario(PAPER).with_timing(duration_s=3.0, rate_hz=20.0)
+    ns = "/mgr"
+    params = tmp_path / "params.yaml"
+    params.write_text(params_yaml(params_file_data(scn.graph_parameters("realtime"), ns)))
+    env = ros_environment(domain_id, 0)
+    nodes = [start_node(n, ns, params, env, tmp_path) for n in NODE_MODULES]
+    manager = start_node("lifecycle_manager", ns, params, env, tmp_path)
+    try:
+        with private_context(domain_id) as ctx:
+            node = Node("watcher", namespace=ns, context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            graph = ManagedGraph(node, ["plant"], lambda: executor.spin_once(timeout_sec=0.05))
+            graph.wait_for_services(time.monotonic() + 60.0)
+            finished = False
+            deadline = time.monotonic() + 60.0
+            while not finished and time.monotonic() < deadline:
+                finished = "finished:" in (tmp_path / "plant.log").read_text()
+                executor.spin_once(timeout_sec=0.2)
+            assert finished, (tmp_path / "plant.log").read_text()[-2000:]
+            spin_until(executor, lambda: False, 1.5)  # the manager sees it deactivated
+            assert graph.state("plant", time.monotonic() + 5.0) == State.PRIMARY_STATE_INACTIVE
+            executor.shutdown()
+            node.destroy_node()
+        os.killpg(manager.popen.pid, signal.SIGINT)
+        assert manager.popen.wait(timeout=20) == 0, manager.tail()
+    finally:
+        codes = stop_nodes([*nodes, manager])
+    assert codes == dict.fromkeys(codes, 0), codes
+    for log in tmp_path.glob("*.log"):
+        assert "[FATAL]" not in log.read_text(), (log.name, log.read_text()[-2000:])
+    assert (
+        "went inactive without the manager asking"
+        not in (tmp_path / "lifecycle_manager.log").read_text()
+    )
 
 
 @pytest.mark.parametrize("policy", ["respawn", "continue", "abort"])

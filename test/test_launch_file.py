@@ -58,7 +58,8 @@ def test_launch_description_builds_on_a_native_install() -> None:  # pragma: no 
     args = [e for e in description.entities if isinstance(e, DeclareLaunchArgument)]
     names = {a.name for a in args}
     assert names == {"namespace", "params_file", "record", "bag", "foxglove", "foxglove_port"} | {
-        "rt_priority"
+        "rt_priority",
+        "on_departure",
     }
     loops = [e for e in description.entities if isinstance(e, OpaqueFunction)]
     assert len(loops) == 1  # the four loop nodes, their real-time class from the params file

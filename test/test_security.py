@@ -145,3 +145,21 @@ def test_under_dds_security_a_stranger_can_neither_read_the_pose_nor_command(
     assert monitor["received"]["state/pose"] > 50 and monitor["refused"]
     assert monitor["sent"] == 0
     assert metrics["final_position_error_m"] < 0.2  # the graph itself worked
+
+
+def test_run_secure_without_a_secure_middleware_is_one_line_exit_2_before_any_process(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`dp-hil run --secure` with the wheel's Fast DDS: the probe finds no security libraries;
+    one line saying how to get them, exit 2, no node started (the keystore it made is kept)."""
+    if SECURE_PYTHON and Path(sys.executable).resolve() == Path(SECURE_PYTHON).resolve():
+        pytest.skip("this python's middleware has security")
+    from dp_hil.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", str(PAPER), "--secure", "--out", str(out), "--duration", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--secure: this Fast DDS has no security libraries" in err[0], err
+    assert "tools/secure_middleware.sh" in err[0]
+    assert (out / "keystore" / "enclaves" / "dp_hil" / "cert.pem").is_file()
+    assert not (out / "logs").exists()  # nothing was started

@@ -82,7 +82,18 @@ def station_keeping(traj: Trajectory, eta_d: FloatArray) -> dict[str, Any]:
     }
 
 
+def last_finite(rows: FloatArray) -> list[float] | None:
+    """The last row without NaN: a bag cut by Ctrl-C may lack the estimate or the truth of its
+    last samples (the nodes stop one after the other); None when no row is whole."""
+    if not len(rows):
+        return None
+    whole = np.flatnonzero(np.all(np.isfinite(rows), axis=1))
+    return [float(v) for v in rows[whole[-1]]] if whole.size else None
+
+
 def compute_metrics(traj: Trajectory, eta_d: FloatArray) -> dict[str, Any]:
+    """The run's metrics; a sample a record lacks (NaN) counts nowhere, so a bag of a native
+    run stopped by Ctrl-C still gives finite metrics wherever it has the data."""
     pos, head = errors(traj, eta_d)
     inside = (pos < SETTLE_POSITION_M) & (head < SETTLE_HEADING_DEG)
     dt = np.diff(traj.t)
@@ -93,12 +104,12 @@ def compute_metrics(traj: Trajectory, eta_d: FloatArray) -> dict[str, Any]:
         "settling_time_s": settling_time(traj.t, inside),
         "iae_position": float(np.sum(pos[:-1] * dt)),
         "max_abs_thrust_N": {
-            name: float(np.max(np.abs(u[:, i]))) if len(u) else 0.0
+            name: float(np.nanmax(np.abs(u[:, i]))) if np.any(np.isfinite(u[:, i])) else 0.0
             for i, name in enumerate(traj.thruster_names)
         },
-        "thrust_energy": float(np.sum(np.sum(np.abs(u) ** 1.5, axis=1) * dt)),
-        "dhat_final": [float(v) for v in traj.d_hat[-1]],
-        "d_true_final": [float(v) for v in traj.d_true[-1]] if len(traj.d_true) else None,
+        "thrust_energy": float(np.nansum(np.sum(np.abs(u) ** 1.5, axis=1) * dt)),
+        "dhat_final": last_finite(traj.d_hat) or [math.nan] * 3,
+        "d_true_final": last_finite(traj.d_true),
         "max_position_error_m": float(pos.max()),
         "peak_overshoot_m": overshoot(traj, eta_d),
         "saturated_fraction": saturated_fraction(traj),

@@ -2,7 +2,8 @@
 
 A bag is read by topic name and type (never by file position). The run's parameters come from
 the bag's MCAP metadata record "dp_hil" (written by `dp-hil run`); a bag recorded any other way
-is analysed with the CS2/paper defaults and the setpoint found on its `setpoint` topic.
+is analysed with the CS2/paper defaults. The setpoint is the last one the controller acted on
+(control/setpoint), else what its diagnostics or the `setpoint` topic say.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import BagContents, read_bag
 from dp_hil.ros.checks import problem
 from dp_hil.ros.conversions import eta_from_pose
-from dp_hil.ros.topics import CHAIN_TOPICS, DIAGNOSTICS, POSE, SETPOINT
+from dp_hil.ros.topics import CHAIN_TOPICS, CONTROL_SETPOINT, DIAGNOSTICS, POSE, SETPOINT
 from dp_hil.sim.trajectory import Trajectory
 from dp_observer.driver import track
 from dp_observer.observer import ObserverConfig
@@ -118,7 +119,10 @@ def load_run(bag: Path) -> RecordedRun:
         for msg in (deserialize_message(data, PoseStamped) for data in raw.get(SETPOINT, []))
         if problem(msg, 0, 0.0) is None
     ]
-    if held is not None:
+    taken = raw.get(CONTROL_SETPOINT, [])  # what the controller acted on, exactly
+    if taken:
+        eta_d = eta_from_pose(deserialize_message(taken[-1], PoseStamped))
+    elif held is not None:
         eta_d = held
     elif setpoints:
         eta_d = eta_from_pose(setpoints[-1])

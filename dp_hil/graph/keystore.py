@@ -20,8 +20,10 @@ docs/security.md says how to build one that has and what a run with this keystor
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -165,3 +167,46 @@ def create(root: Path, enclaves: tuple[Enclave, ...] = ENCLAVES) -> list[Path]:
         _sign(permissions, ca_cert, ca_key)
         made.append(d)
     return made
+
+
+def secure_environment(keystore: Path, enclave: str = GRAPH) -> dict[str, str]:
+    """What every process of a secure graph needs (rmw_fastrtps reads it at rclpy.init)."""
+    return {
+        "ROS_SECURITY_ENABLE": "true",
+        "ROS_SECURITY_STRATEGY": "Enforce",
+        "ROS_SECURITY_KEYSTORE": str(keystore.resolve()),
+        "ROS_SECURITY_ENCLAVE_OVERRIDE": enclave,
+    }
+
+
+NO_SECURITY = "doesn't have the security libraries"
+# the probe: one node created with security enforced, in a process of the python that will run
+PROBE = (
+    "import rclpy\n"
+    "rclpy.init()\n"
+    "node = rclpy.create_node('dp_hil_security_probe')\n"
+    "node.destroy_node()\n"
+    "rclpy.shutdown()\n"
+)
+
+
+def middleware_problem(keystore: Path, python: str = sys.executable) -> str:
+    """Why this python's middleware cannot run a graph under DDS-Security with the keystore
+    ("" if it can): a process of it creates one node with security enforced."""
+    env = {**os.environ, **secure_environment(keystore)}
+    try:
+        probe = subprocess.run(
+            [python, "-c", PROBE], env=env, capture_output=True, text=True, timeout=60
+        )
+    except subprocess.TimeoutExpired:
+        return "the security probe (one node with security enforced) did not finish in 60 s"
+    if probe.returncode == 0:
+        return ""
+    if NO_SECURITY in probe.stderr:
+        return (
+            "this Fast DDS has no security libraries (the PyPI wheel's is built without "
+            "-DSECURITY=ON): build a secure one into a scratch venv with "
+            "tools/secure_middleware.sh (docs/security.md) and run that venv's dp-hil"
+        )
+    lines = [line for line in probe.stderr.splitlines() if line.strip()]
+    return "the security probe failed: " + (lines[-1] if lines else f"exit {probe.returncode}")

@@ -45,6 +45,7 @@ from dp_common.params import EXECUTORS
 from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import metadata_counts, read_bag
+from dp_hil.graph.keystore import create, middleware_problem, secure_environment
 from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, LifecycleSupervisor, ManagedGraph
 from dp_hil.graph.lifecycle_policy import OnDeparture
 from dp_hil.graph.link import LinkSpec
@@ -132,6 +133,23 @@ class NodeProcess:
         self.log.flush()
         text = self.log_path.read_text(errors="replace").splitlines()
         return "\n".join(f"    {line}" for line in text[-lines:])
+
+
+SECURITY_KEYS = tuple(secure_environment(Path(".")))
+
+
+def secure_graph(keystore: Path) -> dict[str, str]:
+    """The security environment of a graph on keystore (made when it does not exist yet);
+    RunError when the middleware cannot do it."""
+    if not keystore.exists():
+        try:
+            create(keystore)
+        except (RuntimeError, OSError) as exc:
+            raise RunError(f"--secure: cannot make the keystore {keystore}: {exc}") from exc
+    problem = middleware_problem(keystore)
+    if problem:
+        raise RunError(f"--secure: {problem}")
+    return secure_environment(keystore)
 
 
 def ros_environment(
@@ -385,6 +403,7 @@ def run_graph(
     foxglove_port: int | None = None,
     lifecycle_from: str = "any",
     on_lifecycle_departure: str = "restore",
+    secure: Path | None = None,
 ) -> RunResult:
     """Run the scenario through the node graph; raises RunError naming what went wrong.
 
@@ -416,6 +435,10 @@ def run_graph(
     plant by hand), an event in metrics["graph"]["node_events"] and a record in
     ["lifecycle_departures"]; the
     vessel leaving every plausible state fails the run (dp_plant.plausibility).
+    secure: a DDS-Security keystore (dp_hil.graph.keystore; made there when the directory does
+    not exist): every process, the launcher's own node too, runs in its enclave /dp_hil with
+    the strategy Enforce. RunError (before any process starts) when this python's middleware
+    has no security libraries, saying how to get them.
     """
     if split is not None and split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)} or None, got {split!r}")
@@ -529,10 +552,12 @@ def _run_graph(
     foxglove_port: int | None = None,
     lifecycle_from: str = "any",
     on_lifecycle_departure: str = "restore",
+    secure: Path | None = None,
     sides: dict[str, Side] | None = None,
 ) -> RunResult:
     """run_graph's run on one host, or (sides) on the control side of the split."""
     out = out_dir or default_out_dir(scn, mode)
+    security = secure_graph(secure) if secure is not None else {}  # before anything starts
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     lockstep = mode == "lockstep"
@@ -568,8 +593,10 @@ def _run_graph(
             values[LIFECYCLE_FROM] = lifecycle_from
     params_file.write_text(params_yaml(params_file_data(node_params, ns, sample_clock=lockstep)))
     env = ros_environment(domain_id, rt_priority if not lockstep else 0, executor)
-    for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_ENV):  # the launcher's own node too
-        os.environ[key] = env[key]
+    env.update(security)
+    for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_ENV, *SECURITY_KEYS):
+        if key in env:  # the launcher's own node too
+            os.environ[key] = env[key]
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
     # the recorder is not in the loop: normal priority, so it never competes with it
     # (a niceness of 10 for it made lockstep slower here: RTF 2.05-2.36 against 2.64-2.82)

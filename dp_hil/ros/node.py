@@ -585,7 +585,14 @@ class DpNode(LifecycleNode, Generic[T]):
         return found
 
     def _guard_node_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """ROS's built-in parameters that would break a running node, and the node's own."""
+        """ROS's built-in parameters that would break a running node, and the node's own;
+        a refusal is logged (an operator sees it in the node's log, not only in the answer)."""
+        result = self._node_parameter_problem(params)
+        if not result.successful:
+            self.log.warning(f"refused parameter change: {result.reason}")
+        return result
+
+    def _node_parameter_problem(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
             if p.name == "use_sim_time" and p.value != self.get_parameter("use_sim_time").value:
                 if self.active or self.sample_clock:

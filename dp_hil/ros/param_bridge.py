@@ -71,6 +71,7 @@ class ParameterBridge(Generic[T]):
     ) -> None:
         self._contract = contract
         self._on_change = on_change
+        self._log = node.get_logger()
         self._names = {s.name for s in contract.specs}
         overrides = node._parameter_overrides  # the params file's and -p values, by name
         for spec in contract.specs:
@@ -96,6 +97,7 @@ class ParameterBridge(Generic[T]):
             settings = self._contract.validated(candidate)
         except (ValueError, TypeError) as exc:
             names = ", ".join(p.name for p in ours)
+            self._log.warning(f"refused parameter change {names}: {exc}")
             return SetParametersResult(successful=False, reason=f"{names}: {exc}")
         self._pending = (candidate, settings)
         return SetParametersResult(successful=True)

@@ -33,6 +33,7 @@ CONTROL_WRENCH = "control/wrench"
 DISTURBANCE_ESTIMATE = "disturbance/estimate"
 DISTURBANCE_TRUTH = "disturbance/truth"
 SETPOINT = "setpoint"
+CONTROL_SETPOINT = "control/setpoint"  # the setpoint the controller acts on, from which sample
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 
@@ -172,6 +173,14 @@ TOPICS: tuple[Topic, ...] = (
         "geometry_msgs/msg/PoseStamped",
         "operator",
         (Reader("controller"),),
+        "setpoint",
+        None,
+    ),
+    Topic(  # every setpoint taken, whoever sent it (a volatile `ros2 topic pub` included)
+        CONTROL_SETPOINT,
+        "geometry_msgs/msg/PoseStamped",
+        "controller",
+        (),
         "setpoint",
         None,
     ),
