@@ -77,8 +77,8 @@ TABLE: list[str] = []  # the table's lines, filled by _write_table from SECTIONS
 SECTIONS: dict[str, list[str]] = {"faults": [], "time": [], "ends": []}
 NOTES: list[str] = []  # lines under it
 TABLE_HEADER = (
-    "| fault | detection | reaction | control back after | lost |",
-    "|---|---|---|---|---|",
+    "| fault | detection | reaction | control back after | lost | off station |",
+    "|---|---|---|---|---|---|",
 )
 
 
@@ -492,9 +492,16 @@ def _row(fault: Fault, lab: Lab, until: float) -> tuple[str, float | None, float
         back = 0.0
     back = None if back is None else max(0.0, back)
     fmt = lambda x: "-" if x is None else f"{x:.2f} s"  # noqa: E731
+    # how far the vessel got from its station while the fault lasted and until the next one
+    # (unfaulted, the paper's station keeping holds it within ~0.03 m)
+    off = [
+        float(np.hypot(eta[0] - 10.0, eta[1] - 10.0))
+        for (_, t), eta in zip(lab.stamps, lab.poses, strict=True)
+        if fault.at <= t < until
+    ]
     row = (
         f"| {fault.name} | {fmt(detected)} | {fault.reaction} | {fmt(back)} | "
-        f"{len(window)} samples without a command |"
+        f"{len(window)} samples without a command | {max(off, default=0.0):.3f} m |"
     )
     return row, detected, back, len(window)
 
@@ -632,7 +639,7 @@ def test_kill_9_of_the_plant_or_the_recorder_ends_the_run_and_leaves_a_valid_bag
     SECTIONS["ends"].append(
         f"| kill -9 {victim} | {ended - killed[0]:.2f} s to the run's end | the run stops: "
         f"every process stopped, an error naming it | - (not respawned) | bag {state} up to "
-        f"the kill: {poses} samples |"
+        f"the kill: {poses} samples | - |"
     )
     _write_table()
 
@@ -657,7 +664,7 @@ def test_a_vessel_that_leaves_every_plausible_state_fails_the_run_naming_why(
     SECTIONS["ends"].append(
         f"| the vessel beyond plausible.max_distance_m (1 m; lockstep) | "
         f"{time.monotonic() - started:.2f} s to the run's end | the plant stops (zero thrust, "
-        f"FATAL), the run fails: `{reason}` | - | bag complete up to then |"
+        f"FATAL), the run fails: `{reason}` | - | bag complete up to then | - |"
     )
     _write_table()
 
@@ -719,7 +726,7 @@ def test_a_full_disk_under_the_recorder_stops_or_continues_the_run_by_policy(
     SECTIONS["ends"].append(
         f"| full disk under the recorder (--on-disk-full {policy}) | {detected:.2f} s "
         f"| {reaction} | - | recorded up to the fill: {poses} of {scn.steps + 1} "
-        "samples, none missing before it |"
+        "samples, none missing before it | - |"
     )
     _write_table()
 

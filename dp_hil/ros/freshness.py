@@ -26,6 +26,9 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 
+STEP_SHOWN_NS = 1_000_000  # the steady clock is named in a reason once the two differ by 1 ms
+
+
 class Verdict(StrEnum):
     FRESH = "fresh"
     STALE = "stale"
@@ -59,7 +62,7 @@ class Freshness:
             return Verdict.FRESH, ""
         age = (wall_ns - stamp_ns) * 1e-9
         where = f"the node's clock (window {w * 1e-9:g} s)"
-        if steady_wall_ns != wall_ns:
+        if abs(steady_wall_ns - wall_ns) > STEP_SHOWN_NS:  # the wall clock has stepped
             where += f", {abs(steady_wall_ns - wall_ns) * 1e-9:.3f} s from its steady clock"
         if age > 0:
             return Verdict.STALE, f"stale: stamped {age:.3f} s before {where}"
