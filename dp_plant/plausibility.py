@@ -11,6 +11,7 @@ the free hull by more than 1 g (in yaw, 1 g rad/s^2) is not a sea.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -48,8 +49,12 @@ def _finite(values: Iterable[Any]) -> bool:
 
 def implausible(bounds: Plausible, eta0: FloatArray, step: Any) -> str:
     """Why the state after a plant step (dp_plant.plant.PlantStep) is not plausible ("": it is).
-    Batched steps (..., 3) are judged member by member; the first implausible one is named."""
+    Batched steps (..., 3) are judged member by member; the first implausible one is named.
+    Called after every step: one vessel's plausible state is decided in a few float
+    operations (NaN and inf spread through the sums), only a doubt takes the full look."""
     state = step.state
+    if np.ndim(state.eta) == 1 and _plainly_plausible(bounds, eta0, step):
+        return ""
     parts = {
         "eta": state.eta,
         "nu": state.nu,
@@ -77,6 +82,19 @@ def implausible(bounds: Plausible, eta0: FloatArray, step: Any) -> str:
             member = "" if np.ndim(value) == 0 else f" (member {i})"
             return f"{what} {worst:.4g} beyond {bound:g} {unit}{member}"
     return ""
+
+
+def _plainly_plausible(bounds: Plausible, eta0: FloatArray, step: Any) -> bool:
+    eta, nu, u, d = step.state.eta, step.state.nu, step.u_applied, step.d
+    dx, dy = float(eta[0] - eta0[0]), float(eta[1] - eta0[1])
+    speed2, yaw_rate = float(nu[0] * nu[0] + nu[1] * nu[1]), abs(float(nu[2]))
+    finite = math.isfinite(float(eta[2]) + float(u @ u) + float(d @ d) + dx + dy + speed2)
+    return (
+        finite
+        and dx * dx + dy * dy <= float(bounds.max_distance_m) ** 2
+        and speed2 <= float(bounds.max_speed_mps) ** 2
+        and math.degrees(yaw_rate) <= float(bounds.max_yaw_rate_deg_s)
+    )
 
 
 def plausible_load(name: str, load: FloatArray, model: VesselModel) -> FloatArray:
