@@ -14,8 +14,10 @@ from dp_allocation.allocation import METHODS, AllocationConfig
 from dp_common.params import (
     STRANGER_SPEC,
     WINDOW_SPEC,
+    ChainInputs,
     NodeContract,
     ParamSpec,
+    chain_inputs,
     default_of,
     flat,
     thruster_specs,
@@ -25,11 +27,9 @@ from dp_common.validation import vector
 
 
 @dataclass(frozen=True)
-class AllocatorSettings:
+class AllocatorSettings(ChainInputs):
     config: AllocationConfig
     publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
-    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
-    stranger_action: str = "safe"  # a stranger on a chain input: ignore it (safe) or report
 
 
 def build(v: Mapping[str, Any]) -> AllocatorSettings:
@@ -38,12 +38,7 @@ def build(v: Mapping[str, Any]) -> AllocatorSettings:
         str(v["allocation.method"]),
         tuple(vector("allocation.weights", v["allocation.weights"], 3)),
     )
-    return AllocatorSettings(
-        cfg,
-        bool(v["publish_allocated"]),
-        float(v["input_stamp_window_s"]),
-        str(v["stranger_action"]),
-    )
+    return AllocatorSettings(cfg, bool(v["publish_allocated"]), **chain_inputs(v))
 
 
 ALLOCATOR = NodeContract(

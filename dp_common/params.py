@@ -20,6 +20,7 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
+from dp_common.choices import Executor, StrangerAction, values
 from dp_common.thrusters import CS2_THRUSTERS, Thruster
 from dp_common.vessel import VesselModel
 
@@ -207,11 +208,11 @@ def thruster_specs(limit_meaning: str) -> tuple[ParamSpec, ...]:
 def thrusters_from(v: Mapping[str, Any]) -> tuple[Thruster, ...]:
     names = list(v["thrusters.names"])
     arrays = {k: list(v[f"thrusters.{k}"]) for k in ("x", "y", "axis", "max_thrust_N")}
-    for key, values in arrays.items():
-        if len(values) != len(names):
+    for key, entries in arrays.items():
+        if len(entries) != len(names):
             raise ValueError(
                 f"thrusters.{key}: expected {len(names)} entries (one per thrusters.names), "
-                f"got {len(values)}"
+                f"got {len(entries)}"
             )
     return tuple(
         Thruster(str(n), float(x), float(y), str(a), float(m))
@@ -242,16 +243,32 @@ WINDOW_SPEC = ParamSpec(
 # One source per chain topic: a publisher on a node's input other than the one the topic table
 # names (this namespace's plant, observer, controller or allocator) is a stranger.
 # the rclpy executors a node process may spin (dp_hil.ros.node.make_executor); first: default
-EXECUTORS = ("events", "single")
-STRANGER_ACTIONS = ("safe", "report")
+EXECUTORS = values(Executor)
 STRANGER_SPEC = ParamSpec(
     "stranger_action",
-    "safe",
+    StrangerAction.SAFE.value,
     "a publisher on one of the node's chain inputs other than the node the topic table names "
     "(a stranger on the domain, a second endpoint): safe (ignore that input while it is there; "
     "the plant's watchdog then applies its safe action) or report (ERROR only)",
-    choices=STRANGER_ACTIONS,
+    choices=values(StrangerAction),
 )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChainInputs:
+    """What every node's settings say about its inputs (dp_hil.ros.node reads them): the stamp
+    window [s] (0: no check) and what a stranger on a chain input makes it do."""
+
+    input_stamp_window_s: float = 2.0
+    stranger_action: StrangerAction = StrangerAction.SAFE
+
+
+def chain_inputs(v: Mapping[str, Any]) -> dict[str, Any]:
+    """ChainInputs' fields from a contract's values (its WINDOW_SPEC and STRANGER_SPEC)."""
+    return {
+        "input_stamp_window_s": float(v["input_stamp_window_s"]),
+        "stranger_action": StrangerAction(v["stranger_action"]),
+    }
 
 # A control-side node restarts its adaptive and estimator states after a gap in its inputs.
 GAP_SPEC = ParamSpec(

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 
+from dp_common.gaps import GapDetector
 from dp_control.controller import ControllerState, adaptive_peak, controller_step, restarted
 from dp_control.params import CONTROLLER, ControllerSettings
 from dp_hil.ros.conversions import (
@@ -88,7 +89,7 @@ class ControllerNode(DpNode[ControllerSettings]):
         self._rejected_setpoints = 0
         self._last_eta: np.ndarray | None = None  # the pose of the last computed sample
         self._echoed: np.ndarray | None = None  # the setpoint last sent on control/setpoint
-        self._period_ns: int | None = None  # the shortest step between computed stamps
+        self._gap = GapDetector(self.settings.max_gap_periods)  # period: the shortest step
         self._gaps = 0
         self._last_gap_s = 0.0
 
@@ -155,17 +156,16 @@ class ControllerNode(DpNode[ControllerSettings]):
         if self._last_stamp < 0:
             return
         step = stamp - self._last_stamp
-        period = self._period_ns
-        if period is not None and step > self.settings.max_gap_periods * period:
+        if self._gap.is_gap(self._last_stamp, stamp):
             self._gaps += 1
             self._last_gap_s = step * 1e-9
             self._state = restarted(self._state)
             self.log.warning(
-                f"input gap of {step * 1e-9:.3f} s ({step / period:.0f} periods) before "
-                f"t={stamp * 1e-9:.3f} s: fuzzy weights and reference model restarted"
+                f"input gap of {step * 1e-9:.3f} s ({self._gap.periods(step):.0f} periods) "
+                f"before t={stamp * 1e-9:.3f} s: fuzzy weights and reference model restarted"
             )
             return
-        self._period_ns = step if period is None else min(period, step)
+        self._gap.learn(step)
 
     def new_timeline(self) -> None:
         """The samples' clock went back: forget the inputs waiting on the old timeline and

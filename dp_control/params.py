@@ -18,8 +18,10 @@ from dp_common.params import (
     GAP_SPEC,
     STRANGER_SPEC,
     WINDOW_SPEC,
+    ChainInputs,
     NodeContract,
     ParamSpec,
+    chain_inputs,
     default_of,
     diagonal,
     flat,
@@ -60,14 +62,12 @@ _REFERENCE_ARRAYS = ("omega", "zeta", "v_max", "a_max")
 
 
 @dataclass(frozen=True, eq=False)
-class ControllerSettings:
+class ControllerSettings(ChainInputs):
     config: ControllerConfig
     initial_setpoint: FloatArray | None  # None: hold the first measured pose
     rate_hz: float = 100.0  # the loop's rate, the plant's: the gains were checked against it
     max_gap_periods: int = 10  # inputs further apart (in sample periods) are a gap
     setpoint_max_step_m: float = 50.0  # a setpoint further from the vessel is refused
-    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
-    stranger_action: str = "safe"  # a stranger on a chain input: ignore it (safe) or report
 
 
 def build(v: Mapping[str, Any]) -> ControllerSettings:
@@ -105,8 +105,7 @@ def build(v: Mapping[str, Any]) -> ControllerSettings:
         float(v["rate_hz"]),
         int(v["max_gap_periods"]),
         positive("setpoint_max_step_m", v["setpoint_max_step_m"]),
-        float(v["input_stamp_window_s"]),
-        str(v["stranger_action"]),
+        **chain_inputs(v),
     )
 
 

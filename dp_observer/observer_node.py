@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped, WrenchStamped
 
+from dp_common.gaps import GapDetector
 from dp_hil.ros.conversions import (
     eta_from_sensor_pose,
     nu_from_sensor_twist,
@@ -68,6 +69,8 @@ class ObserverNode(DpNode[ObserverSettings]):
 
     def cleanup(self) -> None:
         self._thrust_topic = thrust_source_topic(self.settings.thrust_source)
+        s = self.settings
+        self._gap = GapDetector(s.max_gap_periods, round(1e9 / s.rate_hz))  # the sample period
         self._poses: dict[int, np.ndarray | None] = {}  # None: a sample without a fix
         self._velocities: dict[int, np.ndarray | None] = {}
         self._thrusts: dict[int, np.ndarray] = {}
@@ -142,9 +145,7 @@ class ObserverNode(DpNode[ObserverSettings]):
             tau, dt = None, 0.0
             needs_thrust = self._cfg is not None or estimator.kind != "passthrough"
             last = self._last_stamp
-            gap = last is not None and (stamp - last) * self.settings.rate_hz * 1e-9 > (
-                self.settings.max_gap_periods
-            )
+            gap = self._gap.is_gap(last, stamp)
             # the first estimate, and a restart after a gap, need a fix (and, passthrough, a
             # velocity): without, go on to the next sample that has them
             starts = last is None or gap

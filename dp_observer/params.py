@@ -4,17 +4,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
+from dp_common.choices import values
 from dp_common.params import (
     GAP_SPEC,
     SENSOR_SPECS,
     STRANGER_SPEC,
     WINDOW_SPEC,
+    ChainInputs,
     NodeContract,
     ParamSpec,
+    chain_inputs,
     default_of,
     diagonal,
     vessel_model,
@@ -24,23 +28,28 @@ from dp_common.validation import positive, samples_per_measurement, vector
 from dp_observer.estimator import KINDS, EstimatorConfig
 from dp_observer.observer import ObserverConfig
 
+
 # The observer's thrust input: what the plant applied (eq 24, B tau_p), what the allocator sent
 # to the thrusters (B u: eq 24 as a vessel without thrust measurement has it), or what the
 # controller asked for before any saturation (eq 8, B tau_c). The topic table maps each to its
 # topic.
-THRUST_SOURCES = ("applied", "allocated", "commanded")
+class ThrustSource(StrEnum):
+    APPLIED = "applied"
+    ALLOCATED = "allocated"
+    COMMANDED = "commanded"
+
+
+THRUST_SOURCES = values(ThrustSource)
 
 
 @dataclass(frozen=True, eq=False)
-class ObserverSettings:
+class ObserverSettings(ChainInputs):
     config: ObserverConfig | None  # None: disabled, d_hat = 0
-    thrust_source: str
+    thrust_source: ThrustSource
     estimator: EstimatorConfig
     velocity: bool  # a velocity measurement comes on sensors/twist
     rate_hz: float  # the plant's rate: the sensor schedule; the node checks the stamps by it
     max_gap_periods: int = 10  # samples further apart are a gap: the estimators restart
-    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
-    stranger_action: str = "safe"  # a stranger on a chain input: ignore it (safe) or report
 
 
 # estimator field -> (parameter after "estimator.", description)
@@ -97,13 +106,12 @@ def build(v: Mapping[str, Any]) -> ObserverSettings:
         within_nyquist(cfg, positive("rate_hz", v["rate_hz"]))
     return ObserverSettings(
         cfg,
-        str(v["thrust_source"]),
+        ThrustSource(v["thrust_source"]),
         estimator_config(v),
         bool(v["sensors.velocity"]),
         positive("rate_hz", v["rate_hz"]),
         int(v["max_gap_periods"]),
-        float(v["input_stamp_window_s"]),
-        str(v["stranger_action"]),
+        **chain_inputs(v),
     )
 
 

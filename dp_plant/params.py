@@ -9,17 +9,21 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
 from dp_common.arrays import FloatArray
+from dp_common.choices import Mode, values
 from dp_common.params import (
     SENSOR_SPECS,
     STRANGER_SPEC,
     WINDOW_SPEC,
+    ChainInputs,
     NodeContract,
     ParamSpec,
+    chain_inputs,
     default_of,
     finite_non_negative,
     flat,
@@ -34,10 +38,29 @@ from dp_plant.plant import PlantConfig
 from dp_plant.plausibility import Plausible, plausible_load
 from dp_plant.sensors import SensorConfig
 
-MODES = ("lockstep", "realtime")
-TIMEOUT_ACTIONS = ("zero", "hold")  # after command_timeout_periods without a valid command
-# What a failing position reference sends on sensors/pose while injected (the truth is untouched)
-SENSOR_FAULTS = ("none", "nan", "absurd", "zero_quaternion", "stale_stamp", "future_stamp")
+
+class TimeoutAction(StrEnum):
+    """What the thrusters do after command_timeout_periods without a valid command."""
+
+    ZERO = "zero"  # the safe state
+    HOLD = "hold"
+
+
+class SensorFault(StrEnum):
+    """What a failing position reference sends on sensors/pose while injected (the truth is
+    untouched)."""
+
+    NONE = "none"
+    NAN = "nan"
+    ABSURD = "absurd"
+    ZERO_QUATERNION = "zero_quaternion"
+    STALE_STAMP = "stale_stamp"
+    FUTURE_STAMP = "future_stamp"
+
+
+MODES = values(Mode)
+TIMEOUT_ACTIONS = values(TimeoutAction)
+SENSOR_FAULTS = values(SensorFault)
 STALE_S, FUTURE_S = 10.0, 1e6  # the stamp offsets of stale_stamp and future_stamp
 
 
@@ -47,9 +70,9 @@ def period_ns(rate_hz: float) -> int:
 
 
 @dataclass(frozen=True, eq=False)
-class PlantSettings:
+class PlantSettings(ChainInputs):
     config: PlantConfig
-    mode: str
+    mode: Mode
     rate_hz: float
     duration_s: float  # 0: run until stopped
     eta0: FloatArray
@@ -58,10 +81,8 @@ class PlantSettings:
     seed: int  # of every random process of the environment and of the sensors
     sensors: SensorConfig
     command_timeout_periods: int = 3  # realtime: periods without a valid command -> safe action
-    command_timeout_action: str = "zero"  # zero thrust (safe state) or hold the last command
-    input_stamp_window_s: float = 2.0  # inputs stamped further from the clock are rejected
-    stranger_action: str = "safe"  # ignore every command while a stranger publishes them
-    inject_sensor_fault: str = "none"  # HIL fault injection on sensors/pose (run-time)
+    command_timeout_action: TimeoutAction = TimeoutAction.ZERO  # zero thrust, or hold the last
+    inject_sensor_fault: SensorFault = SensorFault.NONE  # fault injection on sensors/pose
     wait_for_recorder: bool = False  # activation waits for a recorder on every plant topic
     plausible: Plausible = field(default_factory=Plausible)  # beyond it: a failed run
 
@@ -108,7 +129,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
             ),
             substeps=int(v["substeps"]),
         ),
-        mode=str(v["mode"]),
+        mode=Mode(v["mode"]),
         rate_hz=positive("rate_hz", v["rate_hz"]),
         duration_s=finite_non_negative("duration_s (0 = until stopped)", v["duration_s"]),
         eta0=vector("initial.eta", v["initial.eta"], 3),
@@ -117,11 +138,10 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         seed=int(v["environment.seed"]),
         sensors=sensor_config(v),
         command_timeout_periods=int(v["command_timeout_periods"]),
-        command_timeout_action=str(v["command_timeout_action"]),
-        inject_sensor_fault=str(v["inject_sensor_fault"]),
+        command_timeout_action=TimeoutAction(v["command_timeout_action"]),
+        inject_sensor_fault=SensorFault(v["inject_sensor_fault"]),
         wait_for_recorder=bool(v["wait_for_recorder"]),
-        input_stamp_window_s=float(v["input_stamp_window_s"]),
-        stranger_action=str(v["stranger_action"]),
+        **chain_inputs(v),
         plausible=Plausible(**{k: float(v[f"plausible.{k}"]) for k in _PLAUSIBLE}),
     )
 

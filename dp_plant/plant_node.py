@@ -43,8 +43,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -54,6 +54,7 @@ from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
+from dp_common.choices import Mode
 from dp_hil.ros.conversions import (
     named_values_msg,
     ns_to_time,
@@ -70,7 +71,6 @@ from dp_hil.ros.node import ERROR, OK, WARN, DpNode, run_node
 from dp_hil.ros.topics import (
     CLOCK,
     DISTURBANCE_TRUTH,
-    PLANT_POSE_KEYS,
     SENSOR_POSE,
     SENSOR_TWIST,
     THRUST_APPLIED,
@@ -81,19 +81,40 @@ from dp_hil.ros.topics import (
     TRUTH_TWIST,
 )
 from dp_plant.environment import PART_NAMES
-from dp_plant.params import FUTURE_S, PLANT, STALE_S, PlantSettings, period_ns
+from dp_plant.params import FUTURE_S, PLANT, STALE_S, PlantSettings, SensorFault, period_ns
 from dp_plant.plant import PlantConfig, PlantState, initial_state, plant_step, true_pose
 from dp_plant.plausibility import implausible
+from dp_plant.report import PlantReport
 from dp_plant.sensors import measure
+from dp_plant.supervision import (
+    CommandWatchdog,
+    LatencyStats,
+    Schedule,
+    SentSamples,
+    drift_ns,
+)
 
-# Latency percentiles cover the last STATS_WINDOW samples (100 s at 100 Hz); max, whole run.
-STATS_WINDOW = 10_000
 MAX_CATCH_UP_S = 10.0  # a longer stall of the plant moves its schedule instead
 # realtime: how long the first sample waits for its command before the schedule starts anyway
 FIRST_COMMAND_WAIT_S = 2.0
 # realtime: the wall clock this far [s] from the sample schedule re-anchors the stamps to it
 REANCHOR_S = 0.5
-RECENT = 100  # samples whose send time is kept (latency of a late command)
+
+
+@dataclass
+class Counts:
+    """What happened in the run so far (the report's counters)."""
+
+    deadline_misses: int = 0
+    late_commands: int = 0
+    bad_commands: int = 0
+    lockstep_timeouts: int = 0
+    saturated_steps: int = 0
+    safe_state_steps: int = 0
+    injected_sensor_faults: int = 0
+    catch_ups: int = 0  # stalls of this process caught up with
+    caught_up_periods: int = 0  # periods integrated at once for them
+    clock_reanchors: int = 0
 
 
 class PlantNode(DpNode[PlantSettings]):
@@ -107,44 +128,27 @@ class PlantNode(DpNode[PlantSettings]):
         self._period_ns = period_ns(s.rate_hz)
         self._dt = self._period_ns * 1e-9
         self._last_k = round(s.duration_s * s.rate_hz) if s.duration_s > 0 else None
-        self._lockstep = s.mode == "lockstep"
+        self._lockstep = s.mode == Mode.LOCKSTEP
         self._cfg: PlantConfig = s.config
         self._state: PlantState = initial_state(self._cfg, s.eta0, s.nu0, s.seed)
         self._k = 0
         self._epoch_ns = 0
         self._sample_stamp = 0  # the stamp published for sample k (in progress)
         self._started = False
-        self._implausible = ""  # why the vessel's state is not plausible ("": it is)
-        self._reanchors = 0
-        self._paused_at: float | None = None  # monotonic time of the last deactivation
         self._finished = False
         self._final_answered = False  # the command for the last sample came (not integrated)
+        self._implausible = ""  # why the vessel's state is not plausible ("": it is)
         self._stopping = False  # realtime deactivation: the tick in progress applies zero
+        self._paused_at: float | None = None  # monotonic time of the last deactivation
         self._command: np.ndarray | None = None  # command for the current stamp, if arrived
         self._held = np.zeros(len(self._cfg.thrusters))
-        self._published_at: dict[int, float] = {}  # stamp -> monotonic time it went out
-        self._recent: deque[int] = deque()  # the stamps of _published_at, oldest first
+        self._sent = SentSamples()
         self._missed_steps: list[int] = []
-        self._schedule_start = 0.0  # realtime: monotonic time of the first tick of a stretch
-        self._schedule_k0 = 0
-        # timing figures over the last STATS_WINDOW samples (bounded: cheap in long runs)
-        self._tick_late_ms: deque[float] = deque(maxlen=STATS_WINDOW)
-        self._latencies_ms: deque[float] = deque(maxlen=STATS_WINDOW)
-        self._latency_count = 0
-        self._latency_max_ms = 0.0
-        self._deadline_misses = 0
-        self._late_commands = 0
-        self._bad_commands = 0
-        self._timeouts = 0
+        self._schedule = Schedule(self._dt)
+        self._watchdog = CommandWatchdog(s.command_timeout_periods, s.command_timeout_action)
+        self._latency = LatencyStats()
+        self._counts = Counts()
         self._timeout_reported_k = -1
-        self._saturated_steps = 0
-        self._safe_steps = 0
-        self._missing = 0  # realtime: periods in a row without a valid command
-        self._watchdog_events = 0
-        self._watchdog_steps = 0
-        self._injected = 0  # samples published with an injected sensor fault
-        self._catch_ups = 0  # stalls of this process caught up with
-        self._caught_up = 0  # periods integrated at once for them
         self._tick_timer: Timer | None = None
         self._clock_pub: Publisher | None = None
 
@@ -176,13 +180,13 @@ class PlantNode(DpNode[PlantSettings]):
             return
         if not self._started:
             self._start()
-        else:
-            paused = time.monotonic() - (self._paused_at or time.monotonic())
-            self.log.info(f"resuming at step {self._k} after {paused:.3f} s inactive")
-            if not self._lockstep:  # the next sample is stamped on the wall clock again
-                self._reanchor("resumed")
-            if self._command is not None:
-                self._apply_command()
+            return
+        paused = time.monotonic() - (self._paused_at or time.monotonic())
+        self.log.info(f"resuming at step {self._k} after {paused:.3f} s inactive")
+        if not self._lockstep:  # the next sample is stamped on the wall clock again
+            self._reanchor("resumed")
+        if self._command is not None:
+            self._apply_command()
 
     def deactivate(self) -> None:
         self._command = None
@@ -198,7 +202,7 @@ class PlantNode(DpNode[PlantSettings]):
         self._cancel_ticks()
         self._reset_run()
 
-    # --- the loop ----------------------------------------------------------------------
+    # --- time ---------------------------------------------------------------------------
     def _start(self) -> None:
         self._started = True
         # Lockstep time starts at 0 (it is /clock); realtime stamps are wall time.
@@ -207,7 +211,8 @@ class PlantNode(DpNode[PlantSettings]):
             f"starting: {self.settings.mode}, {self.settings.rate_hz:g} Hz, "
             f"{'until stopped' if self._last_k is None else f'{self._last_k} steps'}"
         )
-        self._publish_sample()
+        self._publish_sensors()
+        self._publish_truth()
 
     def _stamp(self, k: int) -> int:
         return self._epoch_ns + k * self._period_ns
@@ -223,37 +228,31 @@ class PlantNode(DpNode[PlantSettings]):
             return self._sample_stamp, self._sample_stamp
         return super().clocks_ns()
 
-    def _reanchor(self, why: str) -> None:
+    def _reanchor(self, why: str, drift: int | None = None) -> None:
         """Stamps continue from the wall clock (realtime): sample k's formula gives the wall
         time now, so the next sample goes out stamped with the time it is sent."""
-        drift = self.wall_ns() - self._stamp(self._k)
+        drift = self.wall_ns() - self._stamp(self._k) if drift is None else drift
         if drift == 0:
             return
         self._epoch_ns += drift
-        self._reanchors += 1
+        self._counts.clock_reanchors += 1
         self.log.warning(
             f"{why}: stamps continue on the wall clock from step {self._k} "
             f"({drift * 1e-9:+.3f} s against the sample schedule)"
         )
 
-    def _publish_sample(self) -> None:
-        self._publish_sensors()
-        self._publish_truth()
-
+    # --- samples ------------------------------------------------------------------------
     def _publish_sensors(self) -> None:
         """Sample k: what the sensors give (the control side waits for it)."""
         stamp = self._stamp(self._k)
         self._sample_stamp = stamp
         self._command = None
-        self._published_at[stamp] = time.monotonic()
-        self._recent.append(stamp)
-        if len(self._recent) > RECENT:
-            self._published_at.pop(self._recent.popleft(), None)
+        self._sent.add(stamp, time.monotonic())
         eta = true_pose(self._state)
         m = measure(self.settings.sensors, self.settings.seed, self._k, eta, self._state.nu)
         pose = sensor_pose_msg(m.eta, m.eta_std, stamp)
-        if self.settings.inject_sensor_fault != "none":
-            self._injected += 1
+        if self.settings.inject_sensor_fault != SensorFault.NONE:
+            self._counts.injected_sensor_faults += 1
             inject_sensor_fault(pose, self.settings.inject_sensor_fault)
         self._sensor_pose_pub.publish(pose)
         if self._sensor_twist_pub is not None:
@@ -270,9 +269,11 @@ class PlantNode(DpNode[PlantSettings]):
         self._twist_pub.publish(twist_msg(self._state.nu, stamp))
         self._odometry_pub.publish(odometry_msg(eta, self._state.nu, stamp))
 
+    # --- commands -----------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:
         self.mark_input(THRUST_COMMAND)
-        if self._finished and not self._final_answered and stamp_ns(msg) == self._sample_stamp:
+        stamp = stamp_ns(msg)
+        if self._finished and not self._final_answered and stamp == self._sample_stamp:
             self._final_answered = True  # the chain has answered every sample: say so at once
             self.publish_diagnostics()
         if not self._started or self._finished:
@@ -280,13 +281,12 @@ class PlantNode(DpNode[PlantSettings]):
         try:
             u = thrust_from_joint_state(msg, self._cfg.thruster_names)
         except ValueError as exc:
-            self._bad_commands += 1
+            self._counts.bad_commands += 1
             self.log.warning(f"ignored thrust command: {exc}")
             return
-        stamp = stamp_ns(msg)
         if stamp != self._sample_stamp:
-            if not self._lockstep and stamp in self._published_at:
-                self._late_commands += 1
+            if not self._lockstep and stamp in self._sent:
+                self._counts.late_commands += 1
                 self._record_latency(stamp)
             return  # lockstep: a duplicate or stale sample from transient-local history
         if self._command is not None or self._stopping:
@@ -303,89 +303,16 @@ class PlantNode(DpNode[PlantSettings]):
         if self._lockstep:
             self._advance(self._command)
         elif self._tick_timer is None:
-            self._schedule_start = time.monotonic()
-            self._schedule_k0 = self._k
-            self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
+            self._start_ticks()
+
+    def _start_ticks(self) -> None:
+        self._schedule.begin(time.monotonic(), self._k)
+        self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
 
     def _record_latency(self, stamp: int) -> None:
-        sent = self._published_at.pop(stamp, None)
-        if sent is not None:
-            latency = (time.monotonic() - sent) * 1e3
-            self._latencies_ms.append(latency)
-            self._latency_count += 1
-            self._latency_max_ms = max(self._latency_max_ms, latency)
-
-    def _tick(self) -> None:
-        if self._finished or self._implausible:
-            return
-        if self._stopping:
-            self._safe_step()
-            return
-        # the tick that ends sample k is due at start + (k - k0 + 1) dt
-        now = time.monotonic()
-        due = self._schedule_start + (self._k - self._schedule_k0) * self._dt
-        self._tick_late_ms.append((now - due - self._dt) * 1e3)
-        # whole periods whose ticks never came (this process stalled; the timer skips them)
-        elapsed = math.floor((now - self._schedule_start) / self._dt)
-        behind = elapsed - 1 - (self._k - self._schedule_k0)
-        if self._command is None:
-            self._take_delivered_commands()
-        if self._command is None:
-            self._deadline_misses += 1
-            if len(self._missed_steps) < 20:
-                self._missed_steps.append(self._k)
-            u = self._watchdog()
-        else:
-            if self._missing >= self.settings.command_timeout_periods:
-                self.log.info(
-                    f"watchdog: valid thrust commands are back at k={self._k} after "
-                    f"{self._missing} periods without; resuming"
-                )
-            self._missing = 0
-            u = self._command
-        self._advance(u, on_schedule=behind <= 0)
-        if behind > 0:
-            self._catch_up(behind)
-
-    def _catch_up(self, periods: int) -> None:
-        """The world does not wait for a stalled plant: integrate the periods whose ticks were
-        missed, with the watchdog's thrust (no command could come for them), so that the
-        stamps stay on the wall clock (the nodes' stamp window would reject a plant that
-        lags). Beyond MAX_CATCH_UP_S the schedule is re-anchored instead (time jumps)."""
-        limit = round(MAX_CATCH_UP_S / self._dt)
-        self._catch_ups += 1
-        done = min(periods, limit)
-        self.log.error(
-            f"behind schedule by {periods} periods ({periods * self._dt:.3f} s, this process "
-            f"stalled): {done} integrated at once with the watchdog's thrust"
-            + (f", the schedule moved by the other {periods - done}" if periods > done else "")
-        )
-        for _ in range(done):
-            if self._finished or self._implausible:
-                return
-            self._deadline_misses += 1
-            self._caught_up += 1
-            self._advance(self._watchdog())
-        if periods > done:
-            self._schedule_start += (periods - done) * self._dt
-
-    def _watchdog(self) -> np.ndarray:
-        """The thrust for a period without a valid command: the last one held, then, from the
-        command_timeout_periods-th period in a row, the configured safe action."""
-        self._missing += 1
-        limit = self.settings.command_timeout_periods
-        if self._missing < limit:
-            return self._held
-        self._watchdog_steps += 1
-        if self._missing == limit:
-            self._watchdog_events += 1
-            self.log.error(
-                f"watchdog: no valid {THRUST_COMMAND} for {limit} periods (since k="
-                f"{self._k - limit + 1}); thrusters: {self.settings.command_timeout_action}"
-            )
-        if self.settings.command_timeout_action == "hold":
-            return self._held
-        return np.zeros(len(self._cfg.thrusters))
+        latency = self._sent.answered(stamp, time.monotonic())
+        if latency is not None:
+            self._latency.add(latency)
 
     def _take_delivered_commands(self) -> None:
         """Commands DDS has delivered but the executor has not dispatched yet: rclpy runs ready
@@ -399,11 +326,70 @@ class PlantNode(DpNode[PlantSettings]):
                     return
                 self.deliver(THRUST_COMMAND, taken[0])
 
+    # --- the realtime schedule ----------------------------------------------------------
+    def _tick(self) -> None:
+        if self._finished or self._implausible:
+            return
+        if self._stopping:
+            self._safe_step()
+            return
+        now = time.monotonic()
+        self._latency.lateness.append(self._schedule.late_ms(now, self._k))
+        behind = self._schedule.behind(now, self._k)
+        if self._command is None:
+            self._take_delivered_commands()
+        if self._command is None:
+            self._counts.deadline_misses += 1
+            if len(self._missed_steps) < 20:
+                self._missed_steps.append(self._k)
+            u = self._without_command()
+        else:
+            lost = self._watchdog.command_came()
+            if lost:
+                self.log.info(
+                    f"watchdog: valid thrust commands are back at k={self._k} after "
+                    f"{lost} periods without; resuming"
+                )
+            u = self._command
+        self._advance(u, on_schedule=behind <= 0)
+        if behind > 0:
+            self._catch_up(behind)
+
+    def _catch_up(self, periods: int) -> None:
+        """The world does not wait for a stalled plant: integrate the periods whose ticks were
+        missed, with the watchdog's thrust (no command could come for them), so that the
+        stamps stay on the wall clock (the nodes' stamp window would reject a plant that
+        lags). Beyond MAX_CATCH_UP_S the schedule is re-anchored instead (time jumps)."""
+        self._counts.catch_ups += 1
+        done = self._schedule.catch_up(periods, MAX_CATCH_UP_S)
+        self.log.error(
+            f"behind schedule by {periods} periods ({periods * self._dt:.3f} s, this process "
+            f"stalled): {done} integrated at once with the watchdog's thrust"
+            + (f", the schedule moved by the other {periods - done}" if periods > done else "")
+        )
+        for _ in range(done):
+            if self._finished or self._implausible:
+                return
+            self._counts.deadline_misses += 1
+            self._counts.caught_up_periods += 1
+            self._advance(self._without_command())
+
+    def _without_command(self) -> np.ndarray:
+        """The thrust for a period without a valid command (the watchdog's), said when it fires."""
+        u, fired = self._watchdog.missed(self._held)
+        if fired:
+            limit = self._watchdog.limit
+            self.log.error(
+                f"watchdog: no valid {THRUST_COMMAND} for {limit} periods (since k="
+                f"{self._k - limit + 1}); thrusters: {self.settings.command_timeout_action}"
+            )
+        return u
+
     def _safe_step(self) -> None:
         """The period in progress with zero thrust, then pause (deactivated)."""
         self._cancel_ticks()
         self._stopping = False
-        self._safe_steps += 1
+        self._counts.safe_state_steps += 1
         self._advance(np.zeros(len(self._cfg.thrusters)))
         self.log.info(f"safe state: zero thrust applied over step {self._k - 1}")
 
@@ -413,6 +399,7 @@ class PlantNode(DpNode[PlantSettings]):
             self.destroy_timer(self._tick_timer)
             self._tick_timer = None
 
+    # --- one period ---------------------------------------------------------------------
     def _advance(self, u: np.ndarray, on_schedule: bool = False) -> None:
         """Integrate [t_k, t_k+1] with u, publish what was applied, then sample k+1.
         on_schedule (realtime, not catching up): the stamps follow the wall clock if it has
@@ -424,7 +411,7 @@ class PlantNode(DpNode[PlantSettings]):
             self._stop_implausible(reason, stamp)
             return
         if np.any(step.u_applied != u):
-            self._saturated_steps += 1
+            self._counts.saturated_steps += 1
         # first what the control side reads (the thrust over [t_k, t_k+1], sample k+1), then
         # what only the recorder reads
         self._applied_pub.publish(wrench_msg(step.tau_applied, stamp))
@@ -432,8 +419,9 @@ class PlantNode(DpNode[PlantSettings]):
         self._state = step.state
         self._k += 1
         if on_schedule and not self._lockstep:
-            if abs(self.wall_ns() - self._stamp(self._k)) > REANCHOR_S * 1e9:
-                self._reanchor("the wall clock left the sample schedule (a clock step?)")
+            drift = drift_ns(self.wall_ns(), self._stamp(self._k), REANCHOR_S)
+            if drift:
+                self._reanchor("the wall clock left the sample schedule (a clock step?)", drift)
         self._publish_sensors()
         self._truth_pub.publish(wrench_msg(step.d, stamp))
         self._environment_pub.publish(named_values_msg(PART_NAMES, step.environment, stamp))
@@ -464,32 +452,21 @@ class PlantNode(DpNode[PlantSettings]):
         if self._finished and self.active:
             self.trigger_deactivate()  # type: ignore[no-untyped-call]
             return
-        if not self._started or not self.active:
+        if not self._started or not self.active or self._command is not None:
             return
-        waited = time.monotonic() - self._published_at.get(self._sample_stamp, time.monotonic())
-        if (
-            not self._lockstep
-            and self._tick_timer is None
-            and self._command is None
-            and not self._stopping
-            and waited > FIRST_COMMAND_WAIT_S
-        ):
-            self.log.warning(
-                f"no {THRUST_COMMAND} for the first sample k={self._k} after "
-                f"{FIRST_COMMAND_WAIT_S:g} s (lost on the way?): the schedule starts without it"
-            )
-            self._schedule_start = time.monotonic()
-            self._schedule_k0 = self._k
-            self._tick_timer = self.create_timer(self._dt, self._tick, clock=self.steady)
+        sent = self._sent.when(self._sample_stamp)
+        waited = time.monotonic() - (sent if sent is not None else time.monotonic())
+        if not self._lockstep:
+            if self._tick_timer is None and not self._stopping and waited > FIRST_COMMAND_WAIT_S:
+                self.log.warning(
+                    f"no {THRUST_COMMAND} for the first sample k={self._k} after "
+                    f"{FIRST_COMMAND_WAIT_S:g} s (lost on the way?): the schedule starts "
+                    "without it"
+                )
+                self._start_ticks()
             return
-        if (
-            self._lockstep
-            and not self._finished
-            and self._command is None
-            and waited > self.settings.lockstep_timeout_s
-            and self._timeout_reported_k != self._k
-        ):
-            self._timeouts += 1
+        if waited > self.settings.lockstep_timeout_s and self._timeout_reported_k != self._k:
+            self._counts.lockstep_timeouts += 1
             self._timeout_reported_k = self._k
             self.log.error(
                 f"lockstep: no {THRUST_COMMAND} for stamp k={self._k} "
@@ -500,73 +477,60 @@ class PlantNode(DpNode[PlantSettings]):
     def on_settings(self, settings: PlantSettings) -> None:
         self._cfg = settings.config  # only the disturbance is tunable
 
-    # --- reporting ---------------------------------------------------------------------
-    def _latency_stats(self) -> dict[str, float]:
-        if not self._latencies_ms:
-            return {}
-        lat = np.asarray(self._latencies_ms)
-        stats = {
-            "latency_p50_ms": float(np.percentile(lat, 50)),
-            "latency_p99_ms": float(np.percentile(lat, 99)),
-            "latency_max_ms": self._latency_max_ms,  # whole run
-        }
-        if self._tick_late_ms:
-            late = np.asarray(self._tick_late_ms)
-            stats["tick_late_p99_ms"] = float(np.percentile(late, 99))
-            stats["tick_late_max_ms"] = float(late.max())
-        return stats
-
+    # --- reporting ----------------------------------------------------------------------
     def _summary(self) -> str:
-        stats = self._latency_stats()
-        lat = ", ".join(f"{k} {v:.2f}" for k, v in stats.items())
+        c, w = self._counts, self._watchdog
+        lat = ", ".join(f"{k} {v:.2f}" for k, v in self._latency.figures().items())
         return (
-            f"deadline misses {self._deadline_misses}, late {self._late_commands}, "
-            f"lockstep timeouts {self._timeouts}, watchdog events {self._watchdog_events} "
-            f"({self._watchdog_steps} steps), saturated steps {self._saturated_steps}, {lat}"
+            f"deadline misses {c.deadline_misses}, late {c.late_commands}, "
+            f"lockstep timeouts {c.lockstep_timeouts}, watchdog events {w.events} "
+            f"({w.steps} steps), saturated steps {c.saturated_steps}, {lat}"
             + (f", missed steps {self._missed_steps}" if self._missed_steps else "")
         )
 
+    def report(self) -> PlantReport:
+        c = self._counts
+        return PlantReport(
+            mode=str(self.settings.mode),
+            step=self._k,
+            sim_time_s=round(self._k * self._dt, 3),
+            deadline_misses=c.deadline_misses,
+            late_commands=c.late_commands,
+            bad_commands=c.bad_commands,
+            lockstep_timeouts=c.lockstep_timeouts,
+            saturated_steps=c.saturated_steps,
+            safe_state_steps=c.safe_state_steps,
+            watchdog_events=self._watchdog.events,
+            watchdog_steps=self._watchdog.steps,
+            injected_sensor_faults=c.injected_sensor_faults,
+            catch_ups=c.catch_ups,
+            caught_up_periods=c.caught_up_periods,
+            clock_reanchors=c.clock_reanchors,
+            inject_sensor_fault=str(self.settings.inject_sensor_fault),
+            samples=self._latency.count,
+            last_sample_answered=self._final_answered,
+            finished=self._finished,
+            implausible=self._implausible,
+            pose=tuple(float(v) for v in true_pose(self._state)),  # type: ignore[arg-type]
+            latency_ms=self._latency.figures(),
+        )
+
     def health(self) -> tuple[int, str, dict[str, Any]]:
-        values: dict[str, Any] = {
-            "mode": self.settings.mode,
-            "step": self._k,
-            "sim_time_s": f"{self._k * self._dt:.3f}",
-            "deadline_misses": self._deadline_misses,
-            "late_commands": self._late_commands,
-            "bad_commands": self._bad_commands,
-            "lockstep_timeouts": self._timeouts,
-            "saturated_steps": self._saturated_steps,
-            "safe_state_steps": self._safe_steps,
-            "watchdog_events": self._watchdog_events,
-            "watchdog_steps": self._watchdog_steps,
-            "injected_sensor_faults": self._injected,
-            "catch_ups": self._catch_ups,
-            "caught_up_periods": self._caught_up,
-            "inject_sensor_fault": self.settings.inject_sensor_fault,
-            "samples": self._latency_count,
-            "last_sample_answered": self._final_answered,
-            "finished": self._finished,
-            "clock_reanchors": self._reanchors,
-        }
-        if self._implausible:
-            values["implausible"] = self._implausible
-        eta = true_pose(self._state)  # where the vessel is (the launcher's progress line)
-        values.update({k: f"{v:.4f}" for k, v in zip(PLANT_POSE_KEYS, eta, strict=True)})
-        values.update({k: f"{v:.3f}" for k, v in self._latency_stats().items()})
+        values = self.report().to_values()
+        c = self._counts
         if self._implausible:
             return ERROR, f"implausible vessel state {self._implausible}", values
-        if self._timeouts and self._timeout_reported_k == self._k:
+        if c.lockstep_timeouts and self._timeout_reported_k == self._k:
             return ERROR, f"lockstep: waiting for command k={self._k}", values
-        if self.active and self._missing >= self.settings.command_timeout_periods:
-            action = self.settings.command_timeout_action
+        if self.active and self._watchdog.tripped:
             return (
                 ERROR,
-                f"watchdog: no valid thrust command for {self._missing} periods; "
-                f"thrusters: {action}",
+                f"watchdog: no valid thrust command for {self._watchdog.missing} periods; "
+                f"thrusters: {self.settings.command_timeout_action}",
                 values,
             )
-        if self._deadline_misses or self._late_commands:
-            return WARN, f"{self._deadline_misses} deadline misses", values
+        if c.deadline_misses or c.late_commands:
+            return WARN, f"{c.deadline_misses} deadline misses", values
         if self._finished:
             return OK, "finished", values
         if self._started and not self.active:
@@ -579,15 +543,15 @@ class PlantNode(DpNode[PlantSettings]):
 
 def inject_sensor_fault(msg: PoseWithCovarianceStamped, fault: str) -> None:
     """Turn a sensors/pose sample into what a failing position reference sends."""
-    if fault == "nan":
+    if fault == SensorFault.NAN:
         msg.pose.pose.position.x = math.nan
-    elif fault == "absurd":
+    elif fault == SensorFault.ABSURD:
         msg.pose.pose.position.x = 1e12
-    elif fault == "zero_quaternion":
+    elif fault == SensorFault.ZERO_QUATERNION:
         q = msg.pose.pose.orientation
         q.x = q.y = q.z = q.w = 0.0
-    elif fault in ("stale_stamp", "future_stamp"):
-        offset = -STALE_S if fault == "stale_stamp" else FUTURE_S
+    elif fault in (SensorFault.STALE_STAMP, SensorFault.FUTURE_STAMP):
+        offset = -STALE_S if fault == SensorFault.STALE_STAMP else FUTURE_S
         msg.header.stamp = ns_to_time(max(0, stamp_ns(msg) + round(offset * 1e9)))
 
 

@@ -49,13 +49,14 @@ from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
 import dp_hil.graph
+from dp_hil.ros.roster import LOOP, RESPAWNABLE
 
 PACKAGE = "dp_hil"
-EXECUTABLES = ("plant", "observer", "controller", "allocator")
+EXECUTABLES = LOOP  # the roster's: plant, observer, controller, allocator
 RECORDER = "recorder"
 MANAGER = "lifecycle_manager"
 PARAMS_FILE = "dp_hil.params.yaml"
-RESPAWNED = ("observer", "controller", "allocator")  # the plant is never respawned
+RESPAWNED = RESPAWNABLE  # the control side; the plant is never respawned
 RESPAWN_DELAY_S = 1.0
 PROFILE = "fastdds_discovery.xml"  # next to dp_hil/graph/launcher.py
 RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"  # dp_hil.ros.node.apply_rt_priority

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from dp_hil.graph.launcher import MODULES, NODE_MODULES, RECORDER_MODULE
+from dp_hil.ros.roster import BY_ROLE, LOOP
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = ROOT / "launch" / "dp_hil.launch.py"
@@ -18,7 +18,10 @@ def _constants() -> dict[str, object]:
     out = {}
     for node in tree.body:
         if isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Name):
-            out[node.targets[0].id] = ast.literal_eval(node.value)
+            try:
+                out[node.targets[0].id] = ast.literal_eval(node.value)
+            except ValueError:  # taken from elsewhere (the roster): the name it is taken from
+                out[node.targets[0].id] = ast.unparse(node.value)
     return out
 
 
@@ -30,12 +33,13 @@ def _console_scripts() -> dict[str, str]:
 def test_launch_file_starts_the_launchers_executables_with_the_shipped_params() -> None:
     consts = _constants()
     assert consts["PACKAGE"] == "dp_hil"
-    assert tuple(consts["EXECUTABLES"]) == tuple(NODE_MODULES)
+    # the executables and the respawned ones are the roster's (what dp-hil run starts)
+    assert consts["EXECUTABLES"] == "LOOP" and consts["RESPAWNED"] == "RESPAWNABLE"
     scripts = _console_scripts()
-    for exe, module in NODE_MODULES.items():
-        assert scripts[exe] == module, exe  # ros2 run dp_hil <exe> runs what dp-hil run runs
-    assert scripts[str(consts["RECORDER"])] == RECORDER_MODULE
-    assert scripts[str(consts["MANAGER"])] == MODULES["lifecycle_manager"]
+    for exe in LOOP:
+        assert scripts[exe] == BY_ROLE[exe].module, exe  # ros2 run runs what dp-hil run runs
+    assert scripts[str(consts["RECORDER"])] == BY_ROLE["recorder"].module
+    assert scripts[str(consts["MANAGER"])] == BY_ROLE["lifecycle_manager"].module
     assert (ROOT / "config" / str(consts["PARAMS_FILE"])).is_file()
     # setup.py installs config/*.yaml and launch/*.launch.py into share/dp_hil
     assert (

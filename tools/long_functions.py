@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import os
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,7 +27,7 @@ def long_functions(paths: list[Path], limit: int) -> list[tuple[int, str]]:
                     first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
                     length = (node.end_lineno or node.lineno) - first + 1
                     if length > limit:
-                        where = f"{file.relative_to(ROOT)}:{node.lineno} {node.name}"
+                        where = f"{os.path.relpath(file)}:{node.lineno} {node.name}"
                         found.append((length, where))
     return sorted(found, reverse=True)
 

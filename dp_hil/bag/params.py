@@ -6,14 +6,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from dp_common.params import NodeContract, ParamSpec
+from dp_common.params import ChainInputs, NodeContract, ParamSpec
 from dp_common.validation import positive
 
 LOG_TIMES = ("receive", "stamp")
 
 
 @dataclass(frozen=True)
-class RecorderSettings:
+class RecorderSettings(ChainInputs):
+    """The recorder reads no chain input: no stamp window (it records what comes)."""
+
     output: str
     topics: tuple[str, ...]  # empty: every topic of the namespace, plus /clock, /diagnostics
     flush_period_s: float
@@ -34,6 +36,7 @@ def build(v: Mapping[str, Any]) -> RecorderSettings:
         reserve_mb=float(v["reserve_mb"]),
         min_free_mb=float(v["min_free_mb"]),
         log_time=str(v["log_time"]),
+        input_stamp_window_s=0.0,
     )
 
 

@@ -28,9 +28,10 @@ from dp_common.params import EXECUTORS
 from dp_hil.ros.conversions import ns_to_time, stamp_ns
 from dp_hil.ros.node import StopFlag, make_executor
 from dp_hil.ros.qos import CLOCK_QOS, PROFILES
+from dp_hil.ros.roster import LOOP
 from dp_hil.ros.topics import BY_NAME, CLOCK, Topic, existing, message_class, readers
 
-ROLES = ("plant", "observer", "controller", "allocator")
+ROLES = LOOP  # the graph's four loop roles (dp_hil.ros.roster)
 PERIOD_NS = 10_000_000  # 100 Hz stamps (the chain does not wait for them)
 # the paper scenario's graph: ideal sensors with a velocity sensor, thrust from thrust/applied
 PARAMS: dict[str, dict[str, Any]] = {

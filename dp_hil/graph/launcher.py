@@ -49,7 +49,8 @@ from dp_hil.graph.keystore import create, middleware_problem, secure_environment
 from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, LifecycleSupervisor, ManagedGraph
 from dp_hil.graph.lifecycle_policy import OnDeparture
 from dp_hil.graph.link import LinkSpec
-from dp_hil.graph.netns import Side, SplitError, preexec_into, side_of, two_hosts
+from dp_hil.graph.netns import Side, SplitError, two_hosts
+from dp_hil.graph.setns import preexec_into
 from dp_hil.ros.conversions import eta_from_pose, pose_msg
 from dp_hil.ros.node import (
     ERROR,
@@ -62,6 +63,7 @@ from dp_hil.ros.node import (
     diagnostics_msg,
 )
 from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
+from dp_hil.ros.roster import LAUNCHER, LOOP, RESPAWNABLE, ROLES, host_of, module_of
 from dp_hil.ros.topics import (
     BY_NAME,
     DIAGNOSTICS,
@@ -79,19 +81,8 @@ from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import Scenario
 from dp_hil.sim.trajectory import Trajectory
 
-NODE_MODULES = {
-    "plant": "dp_plant.plant_node",
-    "observer": "dp_observer.observer_node",
-    "controller": "dp_control.controller_node",
-    "allocator": "dp_allocation.allocator_node",
-}
-RECORDER_MODULE = "dp_hil.bag.recorder_node"
-MODULES = {
-    **NODE_MODULES,
-    "recorder": RECORDER_MODULE,
-    "lifecycle_manager": "dp_hil.graph.lifecycle",
-    "foxglove": "dp_hil.viz.foxglove_node",
-}
+NODE_MODULES = {name: module_of(name) for name in LOOP}  # the four loop nodes (the roster)
+MODULES = {role.name: role.module for role in ROLES}
 # discovery time given to an already running graph before ours is checked against it
 DUPLICATE_SETTLE_S = 0.25
 # Fast DDS participant profile: announce for 3 s at start-up (the file says why)
@@ -103,7 +94,6 @@ ON_NODE_EXIT = ("abort", "continue", "respawn")
 ON_DISK_FULL = ("stop", "continue")
 SENSOR_QOS = ("reliable", "best_effort")
 SPLITS = ("netns",)  # --split: the vessel and the control side on two hosts (dp_hil.graph.netns)
-RESPAWNABLE = ("observer", "controller", "allocator")  # the plant and the recorder: abort
 MAX_RESPAWNS = 3
 EXIT_BAD_PARAMETER = 2  # a node refused its parameters: a respawn would only refuse them again
 RECORDER_STOP_TIMEOUT_S = 60.0
@@ -273,7 +263,7 @@ class RunMonitor(Node):
         context: Context,
         live: bool = True,
     ) -> None:
-        super().__init__("dp_hil_launcher", namespace=namespace, context=context)
+        super().__init__(LAUNCHER, namespace=namespace, context=context)
         self.dt = scn.dt
         self.live = live
         self.chain = [t for t in existing(params) if t.chain] if live else []
@@ -608,7 +598,7 @@ def _run_graph(
     }
     if sides is not None:  # this process is in the control namespace already (_run_split)
         for n in envs:
-            side = sides[side_of(n)]
+            side = sides[host_of(n)]
             envs[n] = {
                 **envs[n],
                 PROFILE_ENV: str(side.profile),
@@ -616,7 +606,7 @@ def _run_graph(
             }
 
     def netns_of(name: str) -> str | None:
-        return None if sides is None else sides[side_of(name)].netns
+        return None if sides is None else sides[host_of(name)].netns
 
     context = Context()
     rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
@@ -833,7 +823,7 @@ def _run_graph(
             side.name: {
                 "netns": side.netns,
                 "address": side.address,
-                "nodes": [n for n in names if side_of(n) == side.name],
+                "nodes": [n for n in names if host_of(n) == side.name],
                 **side.link_counters(),
             }
             for side in sides.values()

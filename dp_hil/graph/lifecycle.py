@@ -33,7 +33,9 @@ from dp_hil.graph.lifecycle_policy import Departure, LifecycleWatch, OnDeparture
 from dp_hil.graph.lifecycle_policy import State as Primary
 from dp_hil.ros.node import diagnostics_msg, init_process
 from dp_hil.ros.qos import DIAGNOSTICS_QOS
+from dp_hil.ros.roster import ACTIVATION_ORDER, LOOP
 from dp_hil.ros.topics import DIAGNOSTICS
+from dp_plant.report import PlantReport
 
 TRANSITIONS = {
     "configure": Transition.TRANSITION_CONFIGURE,
@@ -67,8 +69,6 @@ PRIMARY_IDS = {
 RETRY_S = 0.1
 ANSWER_S = 2.0  # a lifecycle answer later than this was lost: look at the state, or ask again
 WATCH_PERIOD_S = 1.0  # lifecycle_manager: how often it looks for restarted nodes
-# the order of activation: the control side first, the recorder, the plant (the clock) last
-ACTIVATION_ORDER = ("observer", "controller", "allocator", "recorder", "plant")
 DISCOVERY_S = 1.5  # a participant this old has seen the others on the machine (0.1-2 s here)
 
 
@@ -378,9 +378,7 @@ class Manager:
     def __init__(self, args: Sequence[str] | None) -> None:
         self.stop = init_process(args)
         self.node = Node("lifecycle_manager")
-        names = self.node.declare_parameter(
-            "node_names", ["observer", "controller", "allocator", "plant"]
-        ).value
+        names = self.node.declare_parameter("node_names", list(LOOP)).value
         self.timeout_s = float(self.node.declare_parameter("timeout_s", 60.0).value)
         on_departure = str(self.node.declare_parameter("on_departure", "restore").value)
         if on_departure not in set(OnDeparture):
@@ -415,8 +413,10 @@ class Manager:
             if status.hardware_id != self.node.get_namespace():
                 continue
             name = status.name.removeprefix("dp_hil/")
-            if any(kv.key == "finished" and kv.value == "True" for kv in status.values):
-                self._finished.add(name)
+            if name == "plant":
+                report = PlantReport.from_values({kv.key: kv.value for kv in status.values})
+                if report.finished:
+                    self._finished.add(name)
 
     def event(self, level: str, message: str, values: dict[str, Any]) -> None:
         code = DiagnosticStatus.ERROR if level == "error" else DiagnosticStatus.OK

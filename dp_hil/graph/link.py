@@ -82,7 +82,7 @@ class LinkSpec:
 def _attach(netns: str, device: str) -> int:
     """An fd on the TUN device `device` of namespace netns (made by `ip tuntap add`); the fd
     stays bound to it when this thread goes back."""
-    from dp_hil.graph.netns import join
+    from dp_hil.graph.setns import join
 
     home = f"/proc/self/task/{threading.get_native_id()}/ns/net"
     back = os.open(home, os.O_RDONLY)  # kept open: the path names this thread's current one

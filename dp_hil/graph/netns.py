@@ -19,22 +19,20 @@ launcher's thread is returned to its own namespace.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from dp_hil.graph.link import LinkSpec
+from dp_hil.ros.roster import Host
 
-_CLONE_NEWNET = 0x40000000
-SIDES = ("vessel", "control")
-VESSEL_NODES = ("plant",)  # every other process of a run is on the control side
+SIDES = tuple(str(h) for h in Host)  # the roster's hosts: the plant on the vessel side
 # Participants per side the unicast discovery looks for (the well-known ports of participant
 # ids 0..N-1 on each address): the control side has up to seven (four nodes, recorder,
 # launcher, a respawned node) and rclpy's lifecycle manager; room to spare.
@@ -228,30 +226,3 @@ def _start_wire(
     return wire
 
 
-def side_of(node: str) -> str:
-    return "vessel" if node in VESSEL_NODES else "control"
-
-
-def join(path: str) -> None:
-    """Move the calling thread into the network namespace at path (/run/netns/NAME, or a
-    /proc/.../ns/net to go back); threads and processes it starts afterwards are in it too."""
-    libc = ctypes.CDLL("libc.so.6", use_errno=True)
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        if libc.setns(fd, _CLONE_NEWNET) != 0:
-            errno = ctypes.get_errno()
-            raise OSError(errno, f"setns into {path}: {os.strerror(errno)}")
-    finally:
-        os.close(fd)
-
-
-def preexec_into(netns: str) -> Callable[[], None]:
-    """A Popen preexec_fn that moves the child into netns before it runs."""
-
-    def move() -> None:
-        try:
-            join(f"/run/netns/{netns}")
-        except OSError:
-            os._exit(70)
-
-    return move

@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import StrEnum
 
-
 STEP_SHOWN_NS = 1_000_000  # the steady clock is named in a reason once the two differ by 1 ms
 
 

@@ -97,11 +97,13 @@ from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from dp_common.params import EXECUTORS, NodeContract
+from dp_common.choices import StrangerAction
+from dp_common.params import EXECUTORS, ChainInputs, NodeContract
 from dp_hil.ros.checks import header_problem, value_problem
 from dp_hil.ros.freshness import Freshness, SteadyWall, Verdict
 from dp_hil.ros.param_bridge import ParameterBridge
 from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES, copy_of
+from dp_hil.ros.roster import MANAGERS
 from dp_hil.ros.topics import (
     BY_NAME,
     DIAGNOSTICS,
@@ -111,7 +113,7 @@ from dp_hil.ros.topics import (
     publications,
 )
 
-T = TypeVar("T")
+T = TypeVar("T", bound=ChainInputs)  # every node's settings say what it does with its inputs
 UNCONFIGURED_HINT_S = 5.0  # a node still unconfigured this long after start says how to proceed
 ONCE_WINDOW_S = 1.0  # a topic read twice: the same message through both readers within this
 
@@ -127,8 +129,6 @@ CPROFILE_ENV = "DP_HIL_CPROFILE"
 SAMPLE_CLOCK = "sample_clock"
 LIFECYCLE_FROM = "lifecycle_from"
 LIFECYCLE_FROM_CHOICES = ("any", "manager")
-# the nodes that manage a graph's lifecycle (dp-hil run's own node, the lifecycle_manager node)
-MANAGERS = ("dp_hil_launcher", "lifecycle_manager")
 CLOCK_OFFSET = "clock_offset_s"
 CLOCK_OFFSET_DOC = (
     "HIL rehearsal, set at run time: the node reads its wall clock as the system clock + this "
@@ -198,7 +198,7 @@ class DpNode(LifecycleNode, Generic[T]):
         self._clock_offset_ns = 0
         self.declare_parameter(CLOCK_OFFSET, 0.0, ParameterDescriptor(description=CLOCK_OFFSET_DOC))
         self._steady_wall = SteadyWall(time.time_ns(), time.monotonic_ns())
-        window = float(getattr(self.params.settings, "input_stamp_window_s", 0.0))
+        window = self.params.settings.input_stamp_window_s
         self._freshness = Freshness(round(window * 1e9))  # newest_ns: the sample clock
         self.add_on_set_parameters_callback(self._guard_node_parameters)
         self.add_post_set_parameters_callback(self._apply_node_parameters)
@@ -232,6 +232,11 @@ class DpNode(LifecycleNode, Generic[T]):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
         self.create_timer(0.25, self._look_at_sources, clock=self.steady)
+
+    @property
+    def _safe_from_strangers(self) -> bool:
+        """stranger_action safe: a chain input with a stranger on it is ignored."""
+        return self.settings.stranger_action == StrangerAction.SAFE
 
     @property
     def log(self) -> RcutilsLogger:
@@ -397,7 +402,7 @@ class DpNode(LifecycleNode, Generic[T]):
         if source.sole:
             return True
         source.ignored += 1
-        return getattr(self.settings, "stranger_action", "safe") != "safe"
+        return self._safe_from_strangers is False
 
     def _identify(self, source: _Source) -> None:
         topic = source.sub.topic_name
@@ -420,11 +425,7 @@ class DpNode(LifecycleNode, Generic[T]):
         source.sole = len(ours) == 1 and not others and source.matched == 1
         if found and found != source.others:
             self._stranger_events += 1
-            action = (
-                "its input ignored"
-                if getattr(self.settings, "stranger_action", "safe") == "safe"
-                else "reported only"
-            )
+            action = "its input ignored" if self._safe_from_strangers else "reported only"
             self.log.error(
                 f"stranger on {topic}: {', '.join(found)}; only {ns.rstrip('/')}/{source.node} "
                 f"may publish it; {action}"
@@ -461,7 +462,7 @@ class DpNode(LifecycleNode, Generic[T]):
         """What keeps the node from activation: a link short of peers, or a chain input whose
         one publisher is not identified yet (or not alone)."""
         short = [f"{name} {count()}/{need}" for name, count, need in self._links if count() < need]
-        if getattr(self.settings, "stranger_action", "safe") != "safe":
+        if not self._safe_from_strangers:
             return short
         for topic, source in self._sources.items():
             if source.sub.get_publisher_count() > 0 and not source.sole:

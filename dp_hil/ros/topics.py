@@ -16,6 +16,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from dp_hil.ros.roster import CONTROL_SIDE, LOOP
+
 Condition = tuple[str, str, Any]  # (node, parameter, value)
 
 POSE = "state/pose"  # the control side's estimate eta_hat (observer node)
@@ -198,8 +200,7 @@ TOPICS: tuple[Topic, ...] = (
     ),
 )
 BY_NAME = {t.name: t for t in TOPICS}
-CONTROL_SIDE = ("observer", "controller", "allocator")
-NODES = ("plant", *CONTROL_SIDE)  # the nodes that publish chain topics
+NODES = LOOP  # the nodes that publish chain topics: the plant and the control side (roster)
 TRUTH_TOPICS = tuple(t.name for t in TOPICS if not t.control_side_may_read)
 
 

@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from typing import Any
 
 import yaml
 
 
 class _NoAliasDumper(yaml.SafeDumper):
-    """rcl's params-file parser refuses YAML aliases, which shared lists would produce."""
+    """rcl's params-file parser refuses YAML aliases, which shared lists would produce; a named
+    choice (a StrEnum) is written as its plain string."""
 
     def ignore_aliases(self, data: Any) -> bool:
         return True
+
+
+_NoAliasDumper.add_multi_representer(
+    StrEnum, lambda dumper, data: dumper.represent_str(str(data.value))
+)
 
 
 def params_yaml(data: dict[str, Any]) -> str:
