@@ -31,6 +31,14 @@ class Executor(StrEnum):
     SINGLE = "single"
 
 
+class LifecycleFrom(StrEnum):
+    """Who may request a node's lifecycle transitions: any client of its services, or only the
+    graph's manager (while it is their only client; dp_hil.ros.node)."""
+
+    ANY = "any"
+    MANAGER = "manager"
+
+
 def values(choices: type[StrEnum]) -> tuple[str, ...]:
     """The plain strings of a choice (for parameter specs and argparse)."""
     return tuple(str(c.value) for c in choices)

@@ -22,7 +22,7 @@ _API = {
     "Scenario": "dp_hil.scenario.scenario",
     "simulate": "dp_hil.sim.closed_loop",
     "Trajectory": "dp_hil.sim.trajectory",
-    "compute_metrics": "dp_hil.analysis.metrics",
+    "compute_metrics": "dp_hil.sim.metrics",
     "run_graph": "dp_hil.graph.launcher",
     "RunResult": "dp_hil.graph.launcher",
     "RunError": "dp_hil.graph.launcher",

@@ -33,6 +33,12 @@ Models (each optional; all zero = the paper's constant d):
   the heading.
 Current, wind and waves are stated at full scale (as a sea state is) and scaled to the model by
 Froude's law (`Froude`) inside the step; the bias and d are at model scale, like the paper's d.
+
+Composition: `Weather` is a list of components (`Component`: the bias around d, the current,
+the wind, the waves), each owning its part of the truth topic and its share of the step's
+normal draws (bias 3, current 2, wind 1, waves 0, in this order, so a component's noise never
+depends on another being on). A new sea model is one more class with `start`, `act` and
+`advance`; `Weather` adds up what the components do.
 """
 
 from __future__ import annotations
@@ -48,8 +54,6 @@ from dp_common.frames import heading, mv, planar, rotate_t
 from dp_common.noise import normals
 from dp_common.validation import vector
 
-# normal draws per step: bias (3), current speed and direction (2), gust (1)
-_DRAWS = 6
 WEATHER_STREAM = 0  # the environment's noise stream (`dp_common.noise`)
 
 
@@ -88,6 +92,39 @@ class Environment(Protocol):
     def motion(self, state: Any, t: float, psi: Any) -> FloatArray | None: ...
 
     def steady(self, D: FloatArray) -> FloatArray: ...
+
+
+@dataclass(frozen=True, eq=False)
+class Effect:
+    """What one component does over a period: a body-frame force (..., 3) or None, the
+    earth-fixed current velocity (..., 2) or None, and its values on the truth topic."""
+
+    force: FloatArray | None
+    current: FloatArray | None
+    values: FloatArray
+
+
+class Component(Protocol):
+    """One part of the sea: its name on the truth topic (`PARTS`), its normal draws per step,
+    and three pure functions of its own state."""
+
+    @property
+    def part(self) -> str: ...
+
+    @property
+    def draws(self) -> int: ...
+
+    @property
+    def on(self) -> bool: ...
+
+    @property
+    def random(self) -> bool: ...
+
+    def start(self, seed: Any, w: FloatArray, froude: Froude) -> Any: ...
+
+    def act(self, state: Any, t: float, psi: Any, nu: FloatArray, froude: Froude) -> Effect: ...
+
+    def advance(self, state: Any, dt: float, w: FloatArray, froude: Froude) -> Any: ...
 
 
 def gauss_markov(x: Any, sigma: Any, T: Any, dt: float, w: Any) -> FloatArray:
@@ -152,6 +189,35 @@ class Bias:
 
 
 @dataclass(frozen=True, eq=False)
+class BiasLoad:
+    """The component of the paper's constant d plus the slowly varying bias around it (model
+    scale); always on (d may be zero). Its state: the deviation from d, (..., 3)."""
+
+    d: FloatArray
+    bias: Bias
+    part: str = "bias"
+    draws: int = 3
+
+    @property
+    def on(self) -> bool:
+        return True
+
+    @property
+    def random(self) -> bool:
+        return bool(np.any(self.bias.sigma > 0))
+
+    def start(self, seed: Any, w: FloatArray, froude: Froude) -> Any:
+        return self.bias.sigma * w
+
+    def act(self, state: Any, t: float, psi: Any, nu: FloatArray, froude: Froude) -> Effect:
+        force = self.d + state
+        return Effect(force, None, force)
+
+    def advance(self, state: Any, dt: float, w: FloatArray, froude: Froude) -> Any:
+        return gauss_markov(state, self.bias.sigma, self.bias.T, dt, w)
+
+
+@dataclass(frozen=True, eq=False)
 class Current:
     """Earth-fixed current, full scale: mean speed [m/s] towards `direction` [rad, NED],
     Gauss-Markov deviations (std, time constant [s]) of speed and direction, speed clamped to
@@ -187,9 +253,48 @@ class Current:
                 f"got {self.max_speed!r}"
             )
 
+    part = "current"
+    draws = 2  # speed and direction
+
     @property
     def on(self) -> bool:
         return bool(np.any(self.speed > 0.0) or np.any(self.speed_sigma > 0.0))
+
+    @property
+    def random(self) -> bool:
+        return bool(np.any(self.speed_sigma) or np.any(self.direction_sigma))
+
+    def start(self, seed: Any, w: FloatArray, froude: Froude) -> Any:
+        """The deviations of speed (model scale) and direction, (..., 2)."""
+        return np.concatenate(
+            [froude.speed(self.speed_sigma) * w[..., 0:1], self.direction_sigma * w[..., 1:2]],
+            axis=-1,
+        )
+
+    def act(self, state: Any, t: float, psi: Any, nu: FloatArray, froude: Froude) -> Effect:
+        """The current velocity; its load is the plant's (it needs the damping)."""
+        speed = np.clip(
+            froude.speed(self.speed) + state[..., 0:1], 0.0, froude.speed(self.max_speed)
+        )
+        towards = self.direction + state[..., 1:2]
+        current = np.concatenate([speed * np.cos(towards), speed * np.sin(towards)], axis=-1)
+        nan = np.full((*speed.shape[:-1], 3), np.nan)
+        return Effect(None, current, np.concatenate([nan, current], axis=-1))
+
+    def advance(self, state: Any, dt: float, w: FloatArray, froude: Froude) -> Any:
+        return np.concatenate(
+            [
+                gauss_markov(
+                    state[..., 0:1], froude.speed(self.speed_sigma), froude.time(self.speed_T),
+                    dt, w[..., 0:1],
+                ),
+                gauss_markov(
+                    state[..., 1:2], self.direction_sigma, froude.time(self.direction_T), dt,
+                    w[..., 1:2],
+                ),
+            ],
+            axis=-1,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -224,9 +329,30 @@ class Wind:
         for name in ("gust_T", "frontal_area", "lateral_area", "length", "air_density"):
             _positive(f"wind.{name}", getattr(self, name))
 
+    part = "wind"
+    draws = 1  # the gust
+
     @property
     def on(self) -> bool:
         return bool(np.any(self.speed > 0.0) or np.any(self.gust_sigma > 0.0))
+
+    @property
+    def random(self) -> bool:
+        return bool(np.any(self.gust_sigma))
+
+    def start(self, seed: Any, w: FloatArray, froude: Froude) -> Any:
+        """The gust (model scale), (..., 1)."""
+        return froude.speed(self.gust_sigma) * w
+
+    def act(self, state: Any, t: float, psi: Any, nu: FloatArray, froude: Froude) -> Effect:
+        speed = np.maximum(froude.speed(self.speed) + state, 0.0)
+        load = self.load(speed, psi, nu, froude)
+        values = np.concatenate([load, speed, np.broadcast_to(self.direction, speed.shape)], -1)
+        return Effect(load, None, values)
+
+    def advance(self, state: Any, dt: float, w: FloatArray, froude: Froude) -> Any:
+        gust_T = froude.time(self.gust_T)
+        return gauss_markov(state, froude.speed(self.gust_sigma), gust_T, dt, w)
 
     def load(self, speed: Any, psi: Any, nu: FloatArray, froude: Froude) -> FloatArray:
         """Wind force on the model [N, N, N m] (body frame) for a wind of `speed` [m/s, model
@@ -310,6 +436,26 @@ class Waves:
     @property
     def on(self) -> bool:
         return bool(np.any(self.hs > 0.0))
+
+    part = "waves"
+    draws = 0  # the realisation is drawn once, from the seed
+
+    @property
+    def random(self) -> bool:
+        return False  # nothing drawn per step
+
+    def start(self, seed: Any, w: FloatArray, froude: Froude) -> Any:
+        """The realisation of the seed (None without waves)."""
+        return self.field(seed, froude) if self.on else None
+
+    def act(self, state: Any, t: float, psi: Any, nu: FloatArray, froude: Froude) -> Effect:
+        """The drift; the motion at t is the plant state's (`PlantState.motion`)."""
+        re, im = state.envelope(t)
+        drift = state.drift_of(0.5 * (re * re + im * im), psi)
+        return Effect(drift, None, np.concatenate([drift, re, np.full_like(drift, np.nan)], -1))
+
+    def advance(self, state: Any, dt: float, w: FloatArray, froude: Froude) -> Any:
+        return state
 
     def model_spectrum(self, omega: FloatArray, froude: Froude) -> FloatArray:
         """The target spectrum at model scale, S_m(w_m) [m^2 s/rad]: zeta / s, w x sqrt(s), so
@@ -411,19 +557,18 @@ class WaveField:
 
 @dataclass(frozen=True, eq=False)
 class WeatherState:
-    """Step count; the processes' deviations: bias (..., 3), current speed and direction
-    (..., 2), gust (..., 1)."""
+    """The seed, the step count and each component's state (in `Weather.components` order)."""
 
+    seed: Any
     k: int
-    bias: FloatArray  # deviation from d
-    current: FloatArray  # deviations of speed [m/s] and direction [rad]
-    gust: FloatArray
+    parts: tuple[Any, ...]
 
 
 @dataclass(frozen=True, eq=False)
 class Weather:
     """The paper's constant d [N, N, N m] plus optional bias (model scale), current, wind and
-    waves (full scale, scaled to the model by `froude`), seeded."""
+    waves (full scale, scaled to the model by `froude`), seeded: the components (bias around
+    d, current, wind, waves) of `components`, added up."""
 
     d: FloatArray = field(default_factory=lambda: np.zeros(3))
     bias: Bias = field(default_factory=Bias)
@@ -432,105 +577,72 @@ class Weather:
     waves: Waves = field(default_factory=Waves)
     froude: Froude = field(default_factory=Froude)
 
+    extra: tuple[Component, ...] = ()  # more sea models, after the four (their draws last)
+    components: tuple[Component, ...] = field(init=False, repr=False)
     random: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "d", vector("disturbance.d", self.d, 3))
-        sigmas = (self.current.speed_sigma, self.current.direction_sigma, self.wind.gust_sigma)
-        object.__setattr__(self, "random", bool(np.any(self.bias.sigma > 0) or any(sigmas)))
+        parts: tuple[Component, ...] = (
+            BiasLoad(self.d, self.bias), self.current, self.wind, self.waves, *self.extra,
+        )  # fmt: skip
+        object.__setattr__(self, "components", parts)
+        object.__setattr__(self, "random", any(c.random for c in parts))
 
-    def initial(self, seed: Any) -> tuple[Any, WeatherState, WaveField | None]:
+    @property
+    def draws(self) -> int:
+        return sum(c.draws for c in self.components)
+
+    def _slices(self, w: FloatArray) -> list[FloatArray]:
+        """Each component's share of a step's draws, in order."""
+        out, at = [], 0
+        for c in self.components:
+            out.append(w[..., at : at + c.draws])
+            at += c.draws
+        return out
+
+    def initial(self, seed: Any) -> WeatherState:
         """Every process starts from its stationary distribution (a draw), at step 0; the wave
         field is drawn once from the seed."""
-        w = normals(seed, 0, WEATHER_STREAM, _DRAWS)
-        f = self.froude
-        return (
-            seed,
-            WeatherState(
-                0,
-                self.bias.sigma * w[..., :3],
-                np.concatenate(
-                    [
-                        f.speed(self.current.speed_sigma) * w[..., 3:4],
-                        self.current.direction_sigma * w[..., 4:5],
-                    ],
-                    axis=-1,
-                ),
-                f.speed(self.wind.gust_sigma) * w[..., 5:6],
-            ),
-            self.waves.field(seed, f) if self.waves.on else None,
+        w = self._slices(normals(seed, 0, WEATHER_STREAM, self.draws))
+        parts = tuple(
+            c.start(seed, wc, self.froude) for c, wc in zip(self.components, w, strict=True)
         )
+        return WeatherState(seed, 0, parts)
 
     def step(
-        self,
-        state: tuple[Any, WeatherState, WaveField | None],
-        t: float,
-        dt: float,
-        eta: FloatArray,
-        nu: FloatArray,
-    ) -> tuple[Sea, tuple[Any, WeatherState, WaveField | None]]:
-        seed, s, waves = state
+        self, state: WeatherState, t: float, dt: float, eta: FloatArray, nu: FloatArray
+    ) -> tuple[Sea, WeatherState]:
         psi = heading(eta)
-        bias = self.d + s.bias
-        force = bias
-        parts: dict[str, FloatArray] = {"bias": bias}
-        cur, wind, f = self.current, self.wind, self.froude
+        force: FloatArray | None = None
         current = None
-        if cur.on:  # model-scale speed, deviations already at model scale
-            speed = np.clip(f.speed(cur.speed) + s.current[..., 0:1], 0.0, f.speed(cur.max_speed))
-            towards = cur.direction + s.current[..., 1:2]
-            current = np.concatenate([speed * np.cos(towards), speed * np.sin(towards)], axis=-1)
-            # the load is the plant's (it needs the damping)
-            nan = np.full((*speed.shape[:-1], 3), np.nan)
-            parts["current"] = np.concatenate([nan, current], axis=-1)
-        if wind.on:
-            speed = np.maximum(f.speed(wind.speed) + s.gust, 0.0)
-            load = wind.load(speed, psi, nu, f)
-            force = force + load
-            parts["wind"] = np.concatenate(
-                [load, speed, np.broadcast_to(wind.direction, speed.shape)], axis=-1
-            )
-        if waves is not None:
-            re, im = waves.envelope(t)
-            drift = waves.drift_of(0.5 * (re * re + im * im), psi)
-            force = force + drift
-            # the motion at t is the plant state's (`PlantState.motion`), computed once
-            parts["waves"] = np.concatenate([drift, re, np.full_like(drift, np.nan)], axis=-1)
-        sea = Sea(np.asarray(force), current, parts)
+        values: dict[str, FloatArray] = {}
+        for c, own in zip(self.components, state.parts, strict=True):
+            if not c.on:
+                continue
+            effect = c.act(own, t, psi, nu, self.froude)
+            if effect.force is not None:
+                force = effect.force if force is None else force + effect.force
+            if effect.current is not None:
+                current = effect.current
+            values[c.part] = effect.values
+        assert force is not None  # the bias around d is always on
+        sea = Sea(np.asarray(force), current, values)
         if not self.random:  # all deterministic: no generator to draw from
-            return sea, (seed, replace(s, k=s.k + 1), waves)
-        w = normals(seed, s.k + 1, WEATHER_STREAM, _DRAWS)
-        nxt = WeatherState(
-            s.k + 1,
-            gauss_markov(s.bias, self.bias.sigma, self.bias.T, dt, w[..., :3]),
-            np.concatenate(
-                [
-                    gauss_markov(
-                        s.current[..., 0:1],
-                        f.speed(cur.speed_sigma),
-                        f.time(cur.speed_T),
-                        dt,
-                        w[..., 3:4],
-                    ),
-                    gauss_markov(
-                        s.current[..., 1:2],
-                        cur.direction_sigma,
-                        f.time(cur.direction_T),
-                        dt,
-                        w[..., 4:5],
-                    ),
-                ],
-                axis=-1,
-            ),
-            gauss_markov(s.gust, f.speed(wind.gust_sigma), f.time(wind.gust_T), dt, w[..., 5:6]),
+            return sea, replace(state, k=state.k + 1)
+        w = self._slices(normals(state.seed, state.k + 1, WEATHER_STREAM, self.draws))
+        parts = tuple(
+            c.advance(own, dt, wc, self.froude)
+            for c, own, wc in zip(self.components, state.parts, w, strict=True)
         )
-        return sea, (seed, nxt, waves)
+        return sea, WeatherState(state.seed, state.k + 1, parts)
 
-    @staticmethod
-    def motion(state: tuple[Any, WeatherState, WaveField | None], t: float, psi: Any) -> Any:
+    def motion(self, state: WeatherState, t: float, psi: Any) -> Any:
         """The wave-frequency motion [m, m, rad] at time t, or None without waves."""
-        waves = state[2]
-        return None if waves is None else waves.motion(t, psi)
+        for c, own in zip(self.components, state.parts, strict=True):
+            if c.part == "waves":
+                return None if own is None else own.motion(t, psi)
+        return None
 
     def steady(self, D: FloatArray, seed: int = 0) -> FloatArray:
         """The mean force to hold at rest heading north: d, the mean wind load, the damping

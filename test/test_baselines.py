@@ -36,7 +36,8 @@ def test_baselines_table_has_every_law_and_the_station_keeping_figures(
 def test_an_unknown_law_or_run_kind_is_one_line_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["baselines", str(SEA), "--laws", "lqr", "--out", str(tmp_path)]) == 2
-    assert "--laws: unknown ['lqr']" in capsys.readouterr().err
-    assert main(["baselines", str(SEA), "--runs", "hil", "--out", str(tmp_path)]) == 2
-    assert "--runs: unknown ['hil']" in capsys.readouterr().err
+    assert main(["baselines", str(SEA), "--law", "lqr", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "argument --law: unknown law 'lqr'" in err and len(err.splitlines()) == 1
+    assert main(["baselines", str(SEA), "--run", "hil", "--out", str(tmp_path)]) == 2
+    assert "argument --run: invalid choice: 'hil'" in capsys.readouterr().err

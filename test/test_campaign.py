@@ -266,5 +266,5 @@ def test_a_bad_batch_size_is_one_line_exit_2(
     path = str(_write(tmp_path, TINY))
     assert main(["campaign", path, "--out", str(tmp_path / "o"), "--batch", "0"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.splitlines() == ["dp-hil campaign: error: --batch must be an integer >= 1, got 0"]
+    assert err.splitlines() == ["dp-hil campaign: error: argument --batch: must be >= 1, got 0"]
     assert not (tmp_path / "o" / "cells").exists()

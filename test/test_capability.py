@@ -68,6 +68,6 @@ def test_bisection_brackets_the_limit_on_a_dask_cluster() -> None:
 
 def test_bad_capability_input_is_one_line_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["capability", str(SEA), "--law", "lqr"]) == 2
-    assert "--law: unknown ['lqr']" in capsys.readouterr().err
+    assert "argument --law: unknown law 'lqr'" in capsys.readouterr().err
     assert main(["capability", str(SEA), "--step-deg", "0"]) == 2
-    assert "--step-deg must be in [1, 90]" in capsys.readouterr().err
+    assert "argument --step-deg: must be >= 1 and <= 90, got 0" in capsys.readouterr().err

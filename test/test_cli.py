@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from dp_hil.cli import FAILED_MARK, build_parser
+from dp_hil.cli import build_parser
+from dp_hil.cli.common import FAILED_MARK
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config" / "scenarios" / "paper.yaml"
@@ -36,7 +37,7 @@ def test_every_subcommand_and_argument_says_what_it_is() -> None:
     [
         (("run", str(PAPER), "--domain-id", "300"), "ROS domain ids are 0-232"),
         (("run", str(PAPER), "--namespace", "/9bad"), "namespace '/9bad' is not a ROS namespace"),
-        (("analyze", "/nonexistent/bag", "--format", "gif"), "figure formats must be among"),
+        (("analyze", "/nonexistent/bag", "--format", "gif"), "formats are png, pdf, svg"),
         (("run", str(PAPER), "--foxglove", "70000"), "foxglove port must be 0-65535"),
     ],
 )
@@ -44,6 +45,7 @@ def test_bad_input_is_one_clear_line_and_exit_2(args: tuple[str, ...], message: 
     out = _dp_hil(*args)
     assert out.returncode == 2, out.stderr
     assert message in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
 
 
 def test_version() -> None:

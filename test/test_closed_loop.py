@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.scenario.scenario import load_scenario
 from dp_hil.sim.closed_loop import simulate
+from dp_hil.sim.metrics import compute_metrics
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 

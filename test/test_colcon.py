@@ -15,10 +15,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from dp_hil.graph.launcher import NODE_MODULES, NodeProcess, stop_nodes
 from dp_hil.graph.lifecycle import ManagedGraph
+from dp_hil.graph.processes import NodeProcess, stop_nodes
 from dp_hil.ros.conversions import stamp_ns, wrench_msg
 from dp_hil.ros.qos import CHAIN_QOS
+from dp_hil.ros.roster import LOOP
 from test.ros_helpers import private_context, spin_until
 
 pytestmark = pytest.mark.graph
@@ -67,7 +68,7 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_colcon_install_has_the_ros2_run_layout(install: Path) -> None:
     lib = install / "dp_hil" / "lib" / "dp_hil"
-    for exe in (*NODE_MODULES, "recorder", "lifecycle_manager", "foxglove", "dp-hil"):
+    for exe in (*LOOP, "recorder", "lifecycle_manager", "foxglove", "dp-hil"):
         assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), exe
     share = install / "dp_hil" / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "dp_hil").is_file()

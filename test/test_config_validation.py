@@ -94,14 +94,9 @@ def test_the_cli_names_a_bad_domain_id_and_has_a_version(
 ) -> None:
     from dp_hil.cli import main
 
-    with pytest.raises(SystemExit) as exit_:
-        main(["run", "config/scenarios/paper.yaml", "--domain-id", "300"])
-    assert exit_.value.code == 2
+    assert main(["run", "config/scenarios/paper.yaml", "--domain-id", "300"]) == 2
     assert "ROS domain ids are 0-232 (Fast DDS's ports), got 300" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exit_:
-        main(["bench", "--domain-id", "x"])
+    assert main(["bench", "--domain-id", "x"]) == 2
     assert "'x' is not an integer" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exit_:
-        main(["--version"])
-    assert exit_.value.code == 0
+    assert main(["--version"]) == 0
     assert capsys.readouterr().out.startswith("dp-hil ")

@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from websockets.sync.client import connect
 
 from dp_hil.bag.bagfile import leading_stamp_ns
-from dp_hil.graph.launcher import NodeProcess, stop_nodes
+from dp_hil.graph.processes import NodeProcess, stop_nodes
 from dp_hil.ros.conversions import pose_msg
 from dp_hil.ros.qos import CHAIN_QOS, SETPOINT_QOS
 from test.ros_helpers import private_context

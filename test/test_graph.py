@@ -15,17 +15,12 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dp_hil.analysis.runs import load_run
-from dp_hil.graph.launcher import (
-    NODE_MODULES,
-    RunError,
-    ros_environment,
-    run_graph,
-    start_node,
-    stop_nodes,
-)
+from dp_hil.graph.launcher import RunError, run_graph
 from dp_hil.graph.lifecycle import ManagedGraph
+from dp_hil.graph.processes import ros_environment, start_node, stop_nodes
 from dp_hil.ros.conversions import stamp_ns
 from dp_hil.ros.qos import DIAGNOSTICS_QOS
+from dp_hil.ros.roster import LOOP
 from dp_hil.ros.topics import CONTROL_SIDE, POSE, TRUTH_TOPICS, existing, message_class
 from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
@@ -59,7 +54,7 @@ def test_lockstep_graph_reproduces_the_in_process_loop_and_is_deterministic(
     ]
     ref = simulate(scn)
     for run in runs:
-        assert run.exit_codes == dict.fromkeys([*NODE_MODULES, "recorder"], 0)
+        assert run.exit_codes == dict.fromkeys([*LOOP, "recorder"], 0)
         traj = run.trajectory
         assert traj.t.shape == ref.t.shape == (scn.steps + 1,)
         for name in ("eta", "nu", "d_hat", "tau_cmd", "u_cmd", "tau_applied", "d_true"):
@@ -135,7 +130,7 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
     # as `ros2 launch` users run it: the four nodes and lifecycle_manager bringing them up
     procs = [
         start_node(n, "/rt", params_file, env, tmp_path)
-        for n in (*NODE_MODULES, "lifecycle_manager")
+        for n in (*LOOP, "lifecycle_manager")
     ]
     try:
         with private_context(domain_id) as ctx:
@@ -181,13 +176,13 @@ def test_realtime_graph_topics_types_rates_diagnostics_and_clean_stop(
             # round-half-even made it 19999744 / 20000256 for one epoch in CI)
             stamps = np.array([stamp for _, stamp in arrivals[-100:]], dtype=np.int64)
             np.testing.assert_array_equal(np.diff(stamps), 20_000_000)
-            names = {f"dp_hil/{n}" for n in NODE_MODULES}
+            names = {f"dp_hil/{n}" for n in LOOP}
             assert spin_until(executor, lambda: names <= reporters, 10.0), reporters
             executor.shutdown()
             node.destroy_node()
     finally:
         codes = stop_nodes(procs)
-    assert codes == dict.fromkeys((*NODE_MODULES, "lifecycle_manager"), 0)
+    assert codes == dict.fromkeys((*LOOP, "lifecycle_manager"), 0)
     assert all(_gone(p.popen.pid) for p in procs)
 
 
@@ -207,7 +202,7 @@ def test_a_node_that_dies_is_reported_and_the_others_are_stopped(
         )
     assert "K1 violates the closed-loop condition" in str(err.value)
     logs = {p.stem: p.read_text() for p in (tmp_path / "logs").glob("*.log")}
-    assert set(logs) == {*NODE_MODULES, "recorder"}
+    assert set(logs) == {*LOOP, "recorder"}
 
 
 def test_lockstep_graph_reproduces_a_true_vessel_that_differs_from_the_model(
@@ -232,7 +227,7 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
     params_file = tmp_path / "params.yaml"
     params_file.write_text(params_yaml(params_file_data(scn.graph_parameters("realtime"), "/lc")))
     env = ros_environment(domain_id)
-    procs = [start_node(n, "/lc", params_file, env, tmp_path) for n in NODE_MODULES]
+    procs = [start_node(n, "/lc", params_file, env, tmp_path) for n in LOOP]
     try:
         with private_context(domain_id) as ctx:
             node = Node("lifecycle_probe", namespace="/lc", context=ctx)
@@ -256,10 +251,10 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
                 lambda m: poses.append(stamp_ns(m)),
                 volatile,
             )
-            graph = ManagedGraph(node, list(NODE_MODULES), lambda: executor.spin_once(0.01))
+            graph = ManagedGraph(node, list(LOOP), lambda: executor.spin_once(0.01))
 
             def states() -> dict[str, int]:
-                return {n: graph.state(n, time.monotonic() + 10.0) for n in NODE_MODULES}
+                return {n: graph.state(n, time.monotonic() + 10.0) for n in LOOP}
 
             graph.wait_for_services(time.monotonic() + 30.0)
             assert set(states().values()) == {State.PRIMARY_STATE_UNCONFIGURED}
@@ -323,7 +318,7 @@ def test_lifecycle_of_real_processes_deactivate_is_zero_thrust_and_a_second_grap
             node.destroy_node()
     finally:
         codes = stop_nodes(procs)
-    assert codes == dict.fromkeys(NODE_MODULES, 0)
+    assert codes == dict.fromkeys(LOOP, 0)
 
 
 def test_lockstep_graph_reproduces_the_sea_with_noisy_sensors_and_the_bag_keeps_the_seed(
@@ -353,13 +348,13 @@ def test_no_control_side_node_subscribes_to_the_truth(tmp_path: Path, domain_id:
     params_file = tmp_path / "params.yaml"
     params_file.write_text(params_yaml(params_file_data(scn.graph_parameters("lockstep"), "/tr")))
     env = ros_environment(domain_id)
-    procs = [start_node(n, "/tr", params_file, env, tmp_path) for n in NODE_MODULES]
+    procs = [start_node(n, "/tr", params_file, env, tmp_path) for n in LOOP]
     try:
         with private_context(domain_id) as ctx:
             node = Node("truth_probe", namespace="/tr", context=ctx)
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)
-            graph = ManagedGraph(node, list(NODE_MODULES), lambda: executor.spin_once(0.01))
+            graph = ManagedGraph(node, list(LOOP), lambda: executor.spin_once(0.01))
             graph.wait_for_services(time.monotonic() + 30.0)
             graph.configure_all(time.monotonic() + 10.0)  # endpoints exist once configured
 
@@ -380,7 +375,7 @@ def test_no_control_side_node_subscribes_to_the_truth(tmp_path: Path, domain_id:
             node.destroy_node()
     finally:
         codes = stop_nodes(procs)
-    assert codes == dict.fromkeys(NODE_MODULES, 0)
+    assert codes == dict.fromkeys(LOOP, 0)
 
 
 def test_lockstep_graph_reproduces_the_pid_baseline(tmp_path: Path, domain_id: int) -> None:
@@ -462,7 +457,7 @@ def test_lifecycle_manager_on_a_finished_graph_stops_with_every_process_exiting_
     params = tmp_path / "params.yaml"
     params.write_text(params_yaml(params_file_data(scn.graph_parameters("realtime"), ns)))
     env = ros_environment(domain_id, 0)
-    nodes = [start_node(n, ns, params, env, tmp_path) for n in NODE_MODULES]
+    nodes = [start_node(n, ns, params, env, tmp_path) for n in LOOP]
     manager = start_node("lifecycle_manager", ns, params, env, tmp_path)
     try:
         with private_context(domain_id) as ctx:

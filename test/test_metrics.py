@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from dp_hil.analysis.metrics import compute_metrics, last_finite, summary_lines
 from dp_hil.scenario.scenario import load_scenario
 from dp_hil.sim.closed_loop import simulate
+from dp_hil.sim.metrics import compute_metrics, last_finite, summary_lines
 
 PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
 

@@ -9,9 +9,9 @@ import pytest
 
 from dp_common.vessel import VesselModel
 from dp_control.pid import PidConfig
-from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.scenario.scenario import merged, read_scenario_data, scenario_from_dict
 from dp_hil.sim.closed_loop import simulate
+from dp_hil.sim.metrics import compute_metrics
 
 PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
 

@@ -34,10 +34,12 @@ from dp_hil.bag.bagfile import (
     repair,
     type_hash,
 )
-from dp_hil.graph.launcher import RunResult, expected_counts, ros_environment, run_graph, start_node
+from dp_hil.graph.launcher import RunResult, run_graph
 from dp_hil.graph.lifecycle import ManagedGraph
+from dp_hil.graph.processes import ros_environment, start_node
 from dp_hil.ros.conversions import stamp_ns, wrench_msg
 from dp_hil.ros.qos import CHAIN_QOS
+from dp_hil.ros.topics import expected_counts
 from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import load_scenario
 from test.ros_helpers import private_context, spin_until
@@ -267,7 +269,7 @@ def test_replay_is_received_message_for_message_by_another_process(
                 "dp_hil",
                 "replay",
                 str(bag),
-                "--rate",
+                "--speed",
                 "4",
                 "--topics",
                 *topics,

@@ -5,7 +5,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dp_hil.analysis.metrics import compute_metrics
 from dp_hil.analysis.variants import (
     growing_signals,
     not_growing,
@@ -15,6 +14,7 @@ from dp_hil.analysis.variants import (
 )
 from dp_hil.scenario.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
 from dp_hil.sim.closed_loop import simulate, simulate_with_adaptation
+from dp_hil.sim.metrics import compute_metrics
 
 SATURATED = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper_saturated.yaml"
 SMALL = SATURATED.with_name("cs2_small_thrusters.yaml")

@@ -87,4 +87,4 @@ def test_a_sea_state_outside_the_models_range_and_negative_parameters_are_refuse
 def test_waves_off_is_no_field_and_no_motion() -> None:
     weather = Weather()
     state = weather.initial(0)
-    assert state[2] is None and weather.motion(state, 1.0, 0.0) is None
+    assert state.parts[-1] is None and weather.motion(state, 1.0, 0.0) is None

@@ -51,8 +51,8 @@ def law_scenarios(path: Path) -> list[tuple[str, Scenario]]:
 
 
 def in_process(scn: Scenario) -> dict[str, Any]:
-    from dp_hil.analysis.metrics import compute_metrics
     from dp_hil.sim.closed_loop import simulate
+    from dp_hil.sim.metrics import compute_metrics
 
     return compute_metrics(simulate(scn), scn.eta_d)
 

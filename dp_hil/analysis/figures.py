@@ -28,8 +28,8 @@ from matplotlib.figure import Figure
 
 from dp_common.arrays import FloatArray
 from dp_common.thrusters import Thruster
-from dp_hil.analysis.metrics import wave_motion
 from dp_hil.analysis.spectra import significant_height, welch
+from dp_hil.sim.metrics import wave_motion
 from dp_hil.sim.trajectory import Trajectory
 from dp_plant.environment import PART_NAMES, Froude, Waves, Weather
 

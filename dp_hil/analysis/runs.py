@@ -23,12 +23,12 @@ from dp_common.arrays import FloatArray
 from dp_common.thrusters import Thruster
 from dp_common.vessel import VesselModel
 from dp_control.params import CONTROLLER
-from dp_hil.analysis.metrics import compute_metrics
-from dp_hil.analysis.samples import trajectory_from_samples
 from dp_hil.bag.bagfile import BagContents, read_bag
+from dp_hil.bag.samples import trajectory_from_samples
 from dp_hil.ros.checks import problem
 from dp_hil.ros.conversions import eta_from_pose
 from dp_hil.ros.topics import CHAIN_TOPICS, CONTROL_SETPOINT, DIAGNOSTICS, POSE, SETPOINT
+from dp_hil.sim.metrics import compute_metrics
 from dp_hil.sim.trajectory import Trajectory
 from dp_observer.driver import track
 from dp_observer.observer import ObserverConfig

@@ -121,8 +121,8 @@ def row_metrics(
 
 
 def run_in_process(scn: Scenario, horizon_s: float = BOUNDED_HORIZON_S) -> dict[str, Any]:
-    from dp_hil.analysis.metrics import compute_metrics
     from dp_hil.sim.closed_loop import simulate_with_adaptation
+    from dp_hil.sim.metrics import compute_metrics
 
     traj, adaptive = simulate_with_adaptation(scn)
     metrics = compute_metrics(traj, scn.eta_d)

@@ -62,7 +62,7 @@ def environment(data: dict[str, Any], speed: float, from_deg: float) -> dict[str
 
 def held(run: Any, scn: Any, tol: Tolerance) -> bool:
     """Position and heading within tolerance over the run after the settling time."""
-    from dp_hil.analysis.metrics import errors
+    from dp_hil.sim.metrics import errors
 
     after = run.t >= tol.settle_s
     pos, head = errors(run, scn.eta_d)

@@ -17,9 +17,9 @@ def run_cell(name: str, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The in-process loop on the cell's parameters; never raises: a failure is a result."""
     started = time.perf_counter()
     try:
-        from dp_hil.analysis.metrics import compute_metrics
         from dp_hil.scenario.scenario import scenario_from_params
         from dp_hil.sim.closed_loop import simulate
+        from dp_hil.sim.metrics import compute_metrics
 
         scn = scenario_from_params(name, params)
         metrics = compute_metrics(simulate(scn), scn.eta_d)
@@ -39,9 +39,9 @@ def run_batch(cells: list[tuple[str, dict[str, dict[str, Any]]]]) -> list[dict[s
     cells run one by one, so a failure is that cell's own."""
     started = time.perf_counter()
     try:
-        from dp_hil.analysis.metrics import compute_metrics
         from dp_hil.scenario.scenario import scenario_from_params
         from dp_hil.sim.ensemble import simulate_ensemble
+        from dp_hil.sim.metrics import compute_metrics
 
         scenarios = [scenario_from_params(name, params) for name, params in cells]
         runs = simulate_ensemble(scenarios)

@@ -41,7 +41,6 @@ _TOP_KEYS = ("name", "description", "duration_s", "overrides", "axes")
 _CODE = ("dp_common", "dp_plant", "dp_observer", "dp_control", "dp_allocation", "dp_hil/sim")
 _CODE_FILES = (
     "dp_hil/scenario/scenario.py",
-    "dp_hil/analysis/metrics.py",
     "dp_hil/campaign/cell.py",
 )
 

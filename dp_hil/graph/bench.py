@@ -35,7 +35,8 @@ from typing import Any
 
 from dp_common.params import EXECUTORS
 from dp_hil.graph.bare_chain import ROLES
-from dp_hil.graph.launcher import RunError, ros_environment, run_graph
+from dp_hil.graph.launcher import RunError, run_graph
+from dp_hil.graph.processes import ros_environment
 from dp_hil.ros.node import CPROFILE_ENV, PROFILE_DIR_ENV
 from dp_hil.scenario.scenario import Scenario
 

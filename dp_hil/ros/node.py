@@ -97,7 +97,7 @@ from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from dp_common.choices import StrangerAction
+from dp_common.choices import LifecycleFrom, StrangerAction, values
 from dp_common.params import EXECUTORS, ChainInputs, NodeContract
 from dp_hil.ros.checks import header_problem, value_problem
 from dp_hil.ros.freshness import Freshness, SteadyWall, Verdict
@@ -128,7 +128,7 @@ PROFILE_DIR_ENV = "DP_HIL_PROFILE_DIR"
 CPROFILE_ENV = "DP_HIL_CPROFILE"
 SAMPLE_CLOCK = "sample_clock"
 LIFECYCLE_FROM = "lifecycle_from"
-LIFECYCLE_FROM_CHOICES = ("any", "manager")
+LIFECYCLE_FROM_CHOICES = values(LifecycleFrom)
 CLOCK_OFFSET = "clock_offset_s"
 CLOCK_OFFSET_DOC = (
     "HIL rehearsal, set at run time: the node reads its wall clock as the system clock + this "
@@ -543,7 +543,7 @@ class DpNode(LifecycleNode, Generic[T]):
             )
             response.success = False
             return response
-        if self.lifecycle_from == "manager":
+        if self.lifecycle_from == LifecycleFrom.MANAGER:
             others = self.lifecycle_clients(exclude_managers=True)
             managers = len(self.lifecycle_clients()) - len(others)
             if others or managers != 1:

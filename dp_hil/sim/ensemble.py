@@ -21,17 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from dp_allocation.allocation import allocate
-from dp_common.arrays import FloatArray
-from dp_common.frames import mv
-from dp_control.controller import ControllerState, controller_step
 from dp_hil.scenario.scenario import Scenario
+from dp_hil.sim.step import Loop, LoopState, act, observe
 from dp_hil.sim.trajectory import Trajectory
-from dp_observer.driver import NavigationTrack, ObserverTrack, navigate, track
 from dp_plant.environment import PART_NAMES
-from dp_plant.plant import initial_state, plant_step, true_pose
-from dp_plant.plausibility import ImplausibleRun, implausible
-from dp_plant.sensors import measure
+from dp_plant.plant import initial_state
 
 
 def stack(items: Sequence[Any], name: str, share: bool = True) -> Any:
@@ -92,10 +86,51 @@ def _same(a: Any, b: Any) -> bool:
 
 def simulate_ensemble(members: Sequence[Scenario]) -> list[Trajectory]:
     """Run the members' scenarios together; returns one Trajectory per member, each equal to
-    `simulate(member)` to rounding."""
+    `simulate(member)` to rounding (the same step, dp_hil.sim.step, on the batch)."""
+    loop, state = batch(members)
+    first, size, n = members[0], len(members), members[0].steps
+    n_thr = len(first.plant.config.thrusters)
+    t = np.arange(n + 1, dtype=float) * loop.dt
+    states = {k: np.zeros((size, n + 1, 3)) for k in ("eta", "nu", "d_hat", "eta_hat", "nu_hat")}
+    periods = {k: np.zeros((size, n, 3)) for k in ("tau_cmd", "tau_applied", "d_true")}
+    u_cmd, u_applied = (np.zeros((size, n, n_thr)) for _ in range(2))
+    environment = np.zeros((size, n, len(PART_NAMES)))
+    s = LoopState(state)
+    for k in range(n + 1):
+        sample = observe(loop, s, k)
+        for name in states:
+            states[name][:, k] = getattr(sample, name)
+        if k == n:
+            break
+        out, u_cmd[:, k], step = act(loop, s, float(t[k]), sample)
+        periods["tau_cmd"][:, k], periods["tau_applied"][:, k] = out.tau, step.tau_applied
+        periods["d_true"][:, k], u_applied[:, k] = step.d, step.u_applied
+        environment[:, k] = step.environment
+    names = first.plant.config.thruster_names
+    return [
+        Trajectory(
+            t,
+            states["eta"][i],
+            states["nu"][i],
+            states["d_hat"][i],
+            periods["tau_cmd"][i],
+            u_cmd[i],
+            u_applied[i],
+            periods["tau_applied"][i],
+            periods["d_true"][i],
+            names,
+            states["eta_hat"][i],
+            states["nu_hat"][i],
+            environment[i],
+        )
+        for i in range(size)
+    ]
+
+
+def batch(members: Sequence[Scenario]) -> tuple[Loop, Any]:
+    """The members' loop stacked into one batch, and their initial plant states stacked."""
     if not members:
         raise ValueError("ensemble: no members")
-    first = members[0]
     for attr in ("dt", "steps", "observer_thrust"):
         values = {getattr(m, attr) for m in members}
         if len(values) > 1:
@@ -104,79 +139,24 @@ def simulate_ensemble(members: Sequence[Scenario]) -> list[Trajectory]:
         on = {getattr(m.plant.config.environment, part).on for m in members}
         if len(on) > 1:
             raise ValueError(f"ensemble: {part} is on in some members and off in others")
-    n_steps, dt, size = first.steps, first.dt, len(members)
-    plant_cfg = stack([m.plant.config for m in members], "plant")
-    obs_cfg = stack([m.observer.config for m in members], "observer")
-    alloc_cfg = stack([m.allocator.config for m in members], "allocator")
-    ctl_cfg = stack([m.controller.config for m in members], "controller")
-    sensors = stack([m.plant.sensors for m in members], "sensors")
-    est_cfg = stack([m.observer.estimator for m in members], "estimator")
-    seeds = np.array([m.plant.seed for m in members])
-    eta_d = np.stack([m.eta_d for m in members])
-    eta0 = np.stack([m.eta0 for m in members])
-    bounds = stack([m.plant.plausible for m in members], "plausible")
+    first = members[0]
+    loop = Loop(
+        stack([m.plant.config for m in members], "plant"),
+        stack([m.observer.config for m in members], "observer"),
+        stack([m.allocator.config for m in members], "allocator"),
+        stack([m.controller.config for m in members], "controller"),
+        stack([m.plant.sensors for m in members], "sensors"),
+        stack([m.observer.estimator for m in members], "estimator"),
+        np.array([m.plant.seed for m in members]),
+        np.stack([m.eta_d for m in members]),
+        np.stack([m.eta0 for m in members]),
+        stack([m.plant.plausible for m in members], "plausible"),
+        first.observer_thrust,
+        first.dt,
+    )
     state = stack(
         [initial_state(m.plant.config, m.eta0, m.nu0, m.plant.seed) for m in members],
         "state",
         share=False,
     )
-    n_thr = len(first.plant.config.thrusters)
-    t = np.arange(n_steps + 1, dtype=float) * dt
-    eta, nu, d_hat, eta_hat, nu_hat = (np.zeros((size, n_steps + 1, 3)) for _ in range(5))
-    tau_cmd, tau_applied, d_true = (np.zeros((size, n_steps, 3)) for _ in range(3))
-    u_cmd, u_applied = (np.zeros((size, n_steps, n_thr)) for _ in range(2))
-    environment = np.zeros((size, n_steps, len(PART_NAMES)))
-    nav: NavigationTrack | None = None
-    obs: ObserverTrack | None = None
-    thrust: FloatArray | None = None
-    ctl = ControllerState()
-    for k in range(n_steps + 1):
-        eta[:, k], nu[:, k] = true_pose(state), state.nu
-        m = measure(sensors, seeds, k, eta[:, k], nu[:, k])
-        eta_hat[:, k], nu_hat[:, k], nav = navigate(est_cfg, nav, m.eta, m.nu, thrust, dt, m.fix)
-        d_hat[:, k], obs = track(obs_cfg, obs, nu_hat[:, k], thrust, dt)
-        if k == n_steps:
-            break
-        out, ctl = controller_step(
-            ctl_cfg, ctl, float(t[k]), eta_hat[:, k], nu_hat[:, k], d_hat[:, k], eta_d
-        )
-        tau_cmd[:, k] = out.tau
-        u_cmd[:, k] = allocate(alloc_cfg, tau_cmd[:, k]).u
-        step = plant_step(plant_cfg, state, u_cmd[:, k], float(t[k]), dt)
-        reason = implausible(bounds, eta0, step)
-        if reason:
-            raise ImplausibleRun(
-                f"the vessel left any plausible state at t = {t[k]:.3f} s: {reason}"
-            )
-        u_applied[:, k], tau_applied[:, k], d_true[:, k] = (
-            step.u_applied,
-            step.tau_applied,
-            step.d,
-        )
-        environment[:, k] = step.environment
-        if first.observer_thrust == "applied":
-            thrust = step.tau_applied
-        elif first.observer_thrust == "allocated":
-            thrust = mv(alloc_cfg.B, u_cmd[:, k])
-        else:
-            thrust = tau_cmd[:, k]
-        state = step.state
-    names = first.plant.config.thruster_names
-    return [
-        Trajectory(
-            t,
-            eta[i],
-            nu[i],
-            d_hat[i],
-            tau_cmd[i],
-            u_cmd[i],
-            u_applied[i],
-            tau_applied[i],
-            d_true[i],
-            names,
-            eta_hat[i],
-            nu_hat[i],
-            environment[i],
-        )
-        for i in range(size)
-    ]
+    return loop, state

@@ -1,0 +1,31 @@
+"""What several commands do with a scenario: load it with the command's timing, and say when
+its steady disturbance cannot be held."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from dp_hil.scenario.scenario import Scenario, load_scenario
+
+FAILED_MARK = "FAILED.txt"  # in a run's folder: the run did not finish, and why
+
+
+def load(args: argparse.Namespace) -> Scenario:
+    """args.scenario with --duration / --rate-hz (when the command has them), checked."""
+    scn = load_scenario(args.scenario).with_timing(
+        getattr(args, "duration", None), getattr(args, "rate_hz", None)
+    )
+    check_feasibility(scn, getattr(args, "strict", False))
+    return scn
+
+
+def check_feasibility(scn: Scenario, strict: bool) -> None:
+    """Warn (error with strict) if the steady disturbance cannot be held within the limits."""
+    for label, cfg, report in scn.feasibility():
+        if not report.feasible:
+            text = f"steady disturbance cannot be held ({label}): "
+            text += report.describe(cfg.thruster_names)
+            if strict:
+                raise ValueError(text)
+            print(f"warning: {text}", file=sys.stderr)
