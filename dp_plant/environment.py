@@ -37,7 +37,7 @@ Froude's law (`Froude`) inside the step; the bias and d are at model scale, like
 Composition: `Weather` is a list of components (`Component`: the bias around d, the current,
 the wind, the waves), each owning its part of the truth topic and its share of the step's
 normal draws (bias 3, current 2, wind 1, waves 0, in this order, so a component's noise never
-depends on another being on). A new sea model is one more class with `start`, `act` and
+depends on another being on; an extra component draws from a stream of its own). A new sea model is one more class with `start`, `act` and
 `advance`; `Weather` adds up what the components do.
 """
 
@@ -55,6 +55,7 @@ from dp_common.noise import normals
 from dp_common.validation import vector
 
 WEATHER_STREAM = 0  # the environment's noise stream (`dp_common.noise`)
+EXTRA_STREAMS = 1000  # an extra sea component i draws from stream EXTRA_STREAMS + i
 
 
 GRAVITY = 9.81  # [m/s^2]
@@ -593,18 +594,24 @@ class Weather:
     def draws(self) -> int:
         return sum(c.draws for c in self.components)
 
-    def _slices(self, w: FloatArray) -> list[FloatArray]:
-        """Each component's share of a step's draws, in order."""
+    def _draws(self, seed: Any, k: int) -> list[FloatArray]:
+        """Each component's normal draws for step k, in order: the four built-in ones share the
+        environment's stream (one draw of their 6, sliced, as ever), every extra component has
+        a stream of its own, so adding one changes no other's noise."""
+        builtin = self.components[: len(self.components) - len(self.extra)]
+        w = normals(seed, k, WEATHER_STREAM, sum(c.draws for c in builtin))
         out, at = [], 0
-        for c in self.components:
+        for c in builtin:
             out.append(w[..., at : at + c.draws])
             at += c.draws
+        for i, c in enumerate(self.extra):
+            out.append(normals(seed, k, EXTRA_STREAMS + i, c.draws))
         return out
 
     def initial(self, seed: Any) -> WeatherState:
         """Every process starts from its stationary distribution (a draw), at step 0; the wave
         field is drawn once from the seed."""
-        w = self._slices(normals(seed, 0, WEATHER_STREAM, self.draws))
+        w = self._draws(seed, 0)
         parts = tuple(
             c.start(seed, wc, self.froude) for c, wc in zip(self.components, w, strict=True)
         )
@@ -630,7 +637,7 @@ class Weather:
         sea = Sea(np.asarray(force), current, values)
         if not self.random:  # all deterministic: no generator to draw from
             return sea, replace(state, k=state.k + 1)
-        w = self._slices(normals(state.seed, state.k + 1, WEATHER_STREAM, self.draws))
+        w = self._draws(state.seed, state.k + 1)
         parts = tuple(
             c.advance(own, dt, wc, self.froude)
             for c, own, wc in zip(self.components, state.parts, w, strict=True)
