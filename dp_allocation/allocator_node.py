@@ -11,7 +11,9 @@ from geometry_msgs.msg import WrenchStamped
 from dp_allocation.allocation import allocate
 from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_hil.ros.conversions import joint_state_msg, stamp_ns, tau_from_wrench, wrench_msg
-from dp_hil.ros.node import OK, WARN, DpNode, run_node
+from dp_hil.ros.diagnostics import OK, WARN
+from dp_hil.ros.node import DpNode
+from dp_hil.ros.process import run_node
 from dp_hil.ros.topics import CONTROL_WRENCH, THRUST_ALLOCATED, THRUST_COMMAND
 
 

@@ -240,10 +240,13 @@ WINDOW_SPEC = ParamSpec(
     86400.0,
 )
 
+# A node process whose arguments or parameters are refused exits with this code (the launcher
+# never respawns it: a new process would refuse them again).
+EXIT_BAD_PARAMETER = 2
+# the rclpy executors a node process may spin (dp_hil.ros.process.make_executor); first: default
+EXECUTORS = values(Executor)
 # One source per chain topic: a publisher on a node's input other than the one the topic table
 # names (this namespace's plant, observer, controller or allocator) is a stranger.
-# the rclpy executors a node process may spin (dp_hil.ros.node.make_executor); first: default
-EXECUTORS = values(Executor)
 STRANGER_SPEC = ParamSpec(
     "stranger_action",
     StrangerAction.SAFE.value,

@@ -32,7 +32,9 @@ from dp_hil.ros.conversions import (
     tau_from_wrench,
     wrench_msg,
 )
-from dp_hil.ros.node import OK, WARN, DpNode, run_node
+from dp_hil.ros.diagnostics import OK, WARN
+from dp_hil.ros.node import DpNode
+from dp_hil.ros.process import run_node
 from dp_hil.ros.qos import SETPOINT_LIVE_QOS
 from dp_hil.ros.topics import (
     CONTROL_SETPOINT,

@@ -33,7 +33,9 @@ from dp_hil.ros.conversions import (
     twist_msg,
     wrench_msg,
 )
-from dp_hil.ros.node import OK, WARN, DpNode, run_node
+from dp_hil.ros.diagnostics import OK, WARN
+from dp_hil.ros.node import DpNode
+from dp_hil.ros.process import run_node
 from dp_hil.ros.topics import (
     DISTURBANCE_ESTIMATE,
     POSE,

@@ -37,8 +37,9 @@ Froude's law (`Froude`) inside the step; the bias and d are at model scale, like
 Composition: `Weather` is a list of components (`Component`: the bias around d, the current,
 the wind, the waves), each owning its part of the truth topic and its share of the step's
 normal draws (bias 3, current 2, wind 1, waves 0, in this order, so a component's noise never
-depends on another being on; an extra component draws from a stream of its own). A new sea model is one more class with `start`, `act` and
-`advance`; `Weather` adds up what the components do.
+depends on another being on; an extra component draws from a stream of its own). A new sea
+model is one more class with `start`, `act` and `advance`; `Weather` adds up what the
+components do.
 """
 
 from __future__ import annotations

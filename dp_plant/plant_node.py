@@ -24,7 +24,7 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
   the cause; the first valid command ends it (logged with the number of periods lost).
 - lockstep: step k is integrated when the command for k arrives; a command missing for
   lockstep_timeout_s is reported (log + /diagnostics) and the plant keeps waiting.
-- one source per command path (dp_hil.ros.node): the only publisher thrust/command may have is
+- one source per command path (dp_hil.ros.sources): the only publisher thrust/command may have is
   this namespace's allocator node. Any other (a stranger on the domain, a second endpoint) is an
   ERROR naming its node and endpoint GID; with stranger_action safe (default) every command is
   ignored while it is there (the watchdog's safe state), so none of its commands is applied.
@@ -67,7 +67,9 @@ from dp_hil.ros.conversions import (
     twist_msg,
     wrench_msg,
 )
-from dp_hil.ros.node import ERROR, OK, WARN, DpNode, run_node
+from dp_hil.ros.diagnostics import ERROR, OK, WARN
+from dp_hil.ros.node import DpNode
+from dp_hil.ros.process import run_node
 from dp_hil.ros.topics import (
     CLOCK,
     DISTURBANCE_TRUTH,

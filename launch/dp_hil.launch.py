@@ -59,7 +59,7 @@ PARAMS_FILE = "dp_hil.params.yaml"
 RESPAWNED = RESPAWNABLE  # the control side; the plant is never respawned
 RESPAWN_DELAY_S = 1.0
 PROFILE = "fastdds_discovery.xml"  # next to dp_hil/graph/launcher.py
-RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"  # dp_hil.ros.node.apply_rt_priority
+RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"  # dp_hil.ros.process.apply_rt_priority
 
 
 def lockstep(params_file: str) -> bool:

@@ -43,7 +43,9 @@ from dp_hil.bag.bagfile import (
     starts_with_stamp,
 )
 from dp_hil.bag.params import RECORDER, RecorderSettings
-from dp_hil.ros.node import ERROR, OK, DpNode, run_node
+from dp_hil.ros.diagnostics import ERROR, OK
+from dp_hil.ros.node import DpNode
+from dp_hil.ros.process import run_node
 from dp_hil.ros.qos import LOSSLESS_READER_DEPTH
 from dp_hil.ros.topics import CLOCK, DIAGNOSTICS, message_class
 

@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 
 from dp_common.params import EXECUTORS
 from dp_hil.ros.conversions import ns_to_time, stamp_ns
-from dp_hil.ros.node import StopFlag, make_executor
+from dp_hil.ros.process import StopFlag, make_executor
 from dp_hil.ros.qos import CLOCK_QOS, PROFILES
 from dp_hil.ros.roster import LOOP
 from dp_hil.ros.topics import BY_NAME, CLOCK, Topic, existing, message_class, readers

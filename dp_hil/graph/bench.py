@@ -15,7 +15,7 @@ ratios: (c) / (b) per executor, (d) p99 / (b)'s round trip p99 (same executor). 
 after the previous one has stopped every process; nothing else should run meanwhile (a 2-core
 machine: a busy core shows in every figure). `--quick`: fewer steps.
 `--profile DIR`: also one lockstep run with recording whose nodes write their CPU time and
-context switches (dp_hil.ros.node, $DP_HIL_PROFILE_DIR; with --cprofile also cProfile data):
+context switches (dp_hil.ros.process, $DP_HIL_PROFILE_DIR; with --cprofile also cProfile data):
 the per-process table of where the time goes.
 `--links`: instead, the link table of `--split netns` (dp_hil.graph.link): realtime runs across
 the two namespaces per link setting and sensor-path QoS.
@@ -37,7 +37,7 @@ from dp_common.params import EXECUTORS
 from dp_hil.graph.bare_chain import ROLES
 from dp_hil.graph.launcher import RunError, run_graph
 from dp_hil.graph.processes import ros_environment
-from dp_hil.ros.node import CPROFILE_ENV, PROFILE_DIR_ENV
+from dp_hil.ros.process import CPROFILE_ENV, PROFILE_DIR_ENV
 from dp_hil.scenario.scenario import Scenario
 
 RATES_HZ = (50.0, 100.0, 200.0)

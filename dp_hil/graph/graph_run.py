@@ -43,7 +43,8 @@ from dp_hil.graph.processes import (
     start_node,
     stop_nodes,
 )
-from dp_hil.ros.node import LIFECYCLE_FROM, RT_PRIORITY_ENV, StopFlag
+from dp_hil.ros.node import LIFECYCLE_FROM
+from dp_hil.ros.process import RT_PRIORITY_ENV, StopFlag
 from dp_hil.ros.roster import CONTROL_SIDE, LOOP, RESPAWNABLE, host_of
 from dp_hil.ros.topics import (
     BY_NAME,

@@ -28,7 +28,7 @@ from dp_hil.graph.netns import SplitError, two_hosts
 from dp_hil.graph.options import RunOptions
 from dp_hil.graph.policies import Split
 from dp_hil.graph.processes import PROFILE_ENV, in_netns
-from dp_hil.ros.node import StopFlag
+from dp_hil.ros.process import StopFlag
 from dp_hil.scenario.scenario import Scenario
 
 __all__ = ["RunError", "RunOptions", "RunResult", "default_out_dir", "run_graph"]
@@ -58,7 +58,7 @@ def run_graph(
     on_disk_full: when the recorder closes the bag early (the disk under it is full; the bag is
     valid up to then): stop the run (RunError naming the bag) or continue it unrecorded (the
     metrics from the live samples; metrics["graph"]["recording"] says what the bag lacks).
-    executor: the nodes' executor, "events" (default) or "single" (dp_hil.ros.node).
+    executor: the nodes' executor, "events" (default) or "single" (dp_hil.ros.process).
     split: "netns" runs the vessel (plant) and the control side (everything else, the
     launcher's own node too) in two network namespaces joined by a veth pair, DDS over UDP
     across it (dp_hil.graph.netns; needs root); None: one host.

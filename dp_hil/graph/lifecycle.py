@@ -31,7 +31,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dp_hil.graph.lifecycle_policy import Departure, LifecycleWatch, OnDeparture, allowed, path
 from dp_hil.graph.lifecycle_policy import State as Primary
-from dp_hil.ros.node import diagnostics_msg, init_process
+from dp_hil.ros.diagnostics import diagnostics_msg
+from dp_hil.ros.process import init_process
 from dp_hil.ros.qos import DIAGNOSTICS_QOS
 from dp_hil.ros.roster import ACTIVATION_ORDER, LOOP
 from dp_hil.ros.topics import DIAGNOSTICS

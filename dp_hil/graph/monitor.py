@@ -15,7 +15,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from dp_hil.ros.conversions import eta_from_pose, pose_msg
-from dp_hil.ros.node import ERROR, OK, diagnostics_msg
+from dp_hil.ros.diagnostics import ERROR, OK, diagnostics_msg
 from dp_hil.ros.qos import CHAIN_READER_QOS, DIAGNOSTICS_QOS, SETPOINT_QOS
 from dp_hil.ros.roster import LAUNCHER
 from dp_hil.ros.topics import DIAGNOSTICS, SETPOINT, TRUTH_POSE, existing, message_class

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from enum import StrEnum
 
+from dp_common.params import EXIT_BAD_PARAMETER
 from dp_hil.ros.roster import BY_ROLE
 
 MAX_RESPAWNS = 3
-EXIT_BAD_PARAMETER = 2  # a node refused its parameters: a respawn would only refuse them again
 
 
 class OnNodeExit(StrEnum):

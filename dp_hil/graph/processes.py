@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TextIO
 
 from dp_hil.graph.setns import preexec_into
-from dp_hil.ros.node import EXECUTOR_ENV, RT_PRIORITY_ENV
+from dp_hil.ros.process import EXECUTOR_ENV, RT_PRIORITY_ENV
 from dp_hil.ros.roster import module_of
 
 # Fast DDS participant profile: announce for 3 s at start-up (the file says why)

@@ -1,5 +1,5 @@
 """What every dp_hil node shares: a ROS 2 managed (lifecycle) node with the parameter bridge,
-endpoints from the topic table, 1 Hz diagnostics, input staleness and a clean shutdown.
+endpoints from the topic table, 1 Hz diagnostics, input checks and staleness.
 
 The control plane is ROS's own lifecycle (`ros2 lifecycle get/set`, or the launcher and
 `lifecycle_manager` for whole graphs):
@@ -23,15 +23,10 @@ change_state service; a request while another client is there, or while the clie
 known yet, is refused and logged as an ERROR naming them (docs/security.md says what this can
 and cannot tell without DDS-Security).
 
-One source per chain input: a chain topic has one publisher, the node the topic table names, in
-this namespace. Before a message reaches the callback the node checks the subscription's
-matched publishers; when their number changes it looks them up in the ROS graph (node name,
-namespace, endpoint GID). Anything but exactly that one endpoint (a stranger on the domain, a
-second graph in the namespace, a dead predecessor still in discovery) is an ERROR naming each
-endpoint; with stranger_action safe the input is ignored while it lasts (downstream the plant's
-watchdog applies its safe action). This rclpy's message info has no publisher GID, so the rule
-is per topic, not per message: while a stranger is there, nothing on that topic is trusted.
-Activation waits until every source is identified.
+One source per chain input (dp_hil.ros.sources): a chain topic has one publisher, the node
+the topic table names, in this namespace; anything else on it is an ERROR naming each endpoint,
+and with stranger_action safe the input is ignored while it lasts (downstream the plant's
+watchdog applies its safe action). Activation waits until every source is identified.
 
 Time: a node's time (its stamp window, its diagnostics' stamps) is its ROS clock: wall time, or
 /clock with use_sim_time. On the wall clock an input is fresh within the window of the clock as
@@ -45,48 +40,25 @@ newest stamp it has accepted on a chain input. No node then reads
 /clock (the plant still publishes it, for the bag and for ROS tools): each /clock reader cost
 every step a delivery and a wake-up (docs/performance.md).
 
-Shutdown: rclpy's own signal handlers end busy nodes with tracebacks, so nodes install their
-own SIGINT/SIGTERM handlers that set a flag, and spin with spin_once.
-
-Executor ($DP_HIL_EXECUTOR, `dp-hil run --executor`): "events" (default), rclpy's
-experimental EventsExecutor, which dispatches from the middleware's callbacks instead of
-rebuilding a wait set each spin (docs/performance.md: lockstep 1.6 times as fast alone, the
-same trajectory to 1e-9, no message lost); "single", the SingleThreadedExecutor. Never the
-multi-threaded one (it lost 26-58 % of messages on this 2-core machine). The pinned
-EventsExecutor cannot call a (msg, info) subscription callback ("SystemError: null argument to
-internal routine"), so no node uses one.
-Profiling ($DP_HIL_PROFILE_DIR): at exit the process writes <node>.usage.json there (CPU
-seconds and context switches since it began to spin); with $DP_HIL_CPROFILE=1 it also runs
-under cProfile and writes <node>.prof (`dp-hil bench --profile DIR`).
+The process around a node (signals, executor, profiling, exit): dp_hil.ros.process.
 """
 
 from __future__ import annotations
 
-import cProfile
-import gc
-import itertools
-import json
+import functools
 import math
-import os
 import re
-import resource
-import signal
-import sys
 import time
-from collections.abc import Callable, Sequence
-from pathlib import Path
-from types import FrameType
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
-import rclpy
-import yaml
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType, ROSClock
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
-from rclpy.exceptions import ParameterException
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -94,16 +66,17 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSPolicyKind, QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import serialize_message
-from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from dp_common.choices import LifecycleFrom, StrangerAction, values
-from dp_common.params import EXECUTORS, ChainInputs, NodeContract
+from dp_common.params import ChainInputs, NodeContract
 from dp_hil.ros.checks import header_problem, value_problem
+from dp_hil.ros.diagnostics import ERROR, OK, WARN, diagnostics_msg
 from dp_hil.ros.freshness import Freshness, SteadyWall, Verdict
 from dp_hil.ros.param_bridge import ParameterBridge
 from dp_hil.ros.qos import DIAGNOSTICS_QOS, PROFILES, copy_of
 from dp_hil.ros.roster import MANAGERS
+from dp_hil.ros.sources import Source, Sources, endpoint_name
 from dp_hil.ros.topics import (
     BY_NAME,
     DIAGNOSTICS,
@@ -114,18 +87,11 @@ from dp_hil.ros.topics import (
 )
 
 T = TypeVar("T", bound=ChainInputs)  # every node's settings say what it does with its inputs
-UNCONFIGURED_HINT_S = 5.0  # a node still unconfigured this long after start says how to proceed
 ONCE_WINDOW_S = 1.0  # a topic read twice: the same message through both readers within this
 
-OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 # An input older than this [s, wall] is reported stale once the node has received it.
 STALE_AFTER_S = 1.0
-EXIT_BAD_PARAMETER = 2
-RT_PRIORITY_ENV = "DP_HIL_RT_PRIORITY"
-EXECUTOR_ENV = "DP_HIL_EXECUTOR"
-PROFILE_DIR_ENV = "DP_HIL_PROFILE_DIR"
-CPROFILE_ENV = "DP_HIL_CPROFILE"
 SAMPLE_CLOCK = "sample_clock"
 LIFECYCLE_FROM = "lifecycle_from"
 LIFECYCLE_FROM_CHOICES = values(LifecycleFrom)
@@ -147,17 +113,17 @@ SAMPLE_CLOCK_DOC = (
 )
 
 
-class _Source:
-    """The one publisher a chain input may have (`node` in this namespace) and what the graph
-    showed at the last look."""
+@dataclass(slots=True)
+class _Reader:
+    """What the messages of one subscription go through before its callback."""
 
-    def __init__(self, node: str, sub: Subscription) -> None:
-        self.node = node
-        self.sub = sub
-        self.matched = -1  # matched publishers at the last look (-1: not looked yet)
-        self.sole = False  # exactly the expected endpoint
-        self.others: list[str] = []  # "ns/node (GID ...)" of every other endpoint
-        self.ignored = 0  # messages ignored because of them
+    topic: str
+    chain: bool  # a chain input: its accepted stamps advance the node's sample clock
+    callback: Callable[[Any], None]
+    stamp_window: bool  # judged against the node's clock (a sample, not an operator command)
+    on_invalid: Callable[[Any], None] | None
+    once: bool  # the topic has two readers; a message both deliver is taken once
+    source: Source | None = None  # its one publisher (a chain input)
 
 
 class DpNode(LifecycleNode, Generic[T]):
@@ -172,6 +138,34 @@ class DpNode(LifecycleNode, Generic[T]):
     def __init__(self, name: str, contract: NodeContract[T], **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.params = ParameterBridge(self, contract, self.on_settings)
+        self._declare_node_parameters(name)
+        self._refuse_unknown_parameters(name, contract)
+        self._steady_wall = SteadyWall(time.time_ns(), time.monotonic_ns())
+        window = self.params.settings.input_stamp_window_s
+        self._freshness = Freshness(round(window * 1e9))  # newest_ns: the sample clock
+        self._lifecycle_request = self._service_change_state.callback
+        self._service_change_state.callback = self._on_change_state
+        self.lifecycle_refusals = 0
+        self.active = False
+        self._inputs: dict[str, float | None] = {}
+        self._links: list[tuple[str, Callable[[], int], int]] = []
+        self._endpoints: list[Publisher | Subscription] = []
+        self._reported_unmatched: list[str] | None = None
+        self._rejected: dict[str, int] = {}  # topic -> input messages rejected by the checks
+        self._last_rejection = ""
+        self._rejection_kinds: dict[str, str] = {}  # topic -> the last reason's kind
+        self._sources = Sources(self, lambda: self._safe_from_strangers)
+        self._readers: dict[str, _Reader] = {}  # topic -> what its messages go through
+        # a topic with two readers -> (monotonic time, CDR) of the messages taken lately
+        self._recent_messages: dict[str, list[tuple[float, bytes]]] = {}
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
+        self.create_timer(0.25, self._sources.look, clock=self.steady)
+
+    def _declare_node_parameters(self, name: str) -> None:
+        """What every node has besides its contract: sample_clock and lifecycle_from (read
+        only), clock_offset_s (run time), and the guard on ROS's own use_sim_time."""
         self.declare_parameter(
             SAMPLE_CLOCK,
             False,
@@ -197,41 +191,21 @@ class DpNode(LifecycleNode, Generic[T]):
             )
         self._clock_offset_ns = 0
         self.declare_parameter(CLOCK_OFFSET, 0.0, ParameterDescriptor(description=CLOCK_OFFSET_DOC))
-        self._steady_wall = SteadyWall(time.time_ns(), time.monotonic_ns())
-        window = self.params.settings.input_stamp_window_s
-        self._freshness = Freshness(round(window * 1e9))  # newest_ns: the sample clock
         self.add_on_set_parameters_callback(self._guard_node_parameters)
         self.add_post_set_parameters_callback(self._apply_node_parameters)
-        self._lifecycle_request = self._service_change_state.callback
-        self._service_change_state.callback = self._on_change_state
-        self.lifecycle_refusals = 0
+
+    def _refuse_unknown_parameters(self, name: str, contract: NodeContract[T]) -> None:
+        """A typo in a params file would otherwise be ignored silently."""
         unknown = sorted(
             n
             for n in self._parameter_overrides
             if n not in self._parameters and not n.startswith("qos_overrides.")
         )
-        if unknown:  # a typo in a params file would otherwise be ignored silently
+        if unknown:
             raise ValueError(
                 f"{name}: unknown parameter(s) {unknown}; the node's parameters are "
                 f"`ros2 param list` / {contract.node_name}'s contract"
             )
-        self.active = False
-        self._inputs: dict[str, float | None] = {}
-        self._links: list[tuple[str, Callable[[], int], int]] = []
-        self._endpoints: list[Publisher | Subscription] = []
-        self._reported_unmatched: list[str] | None = None
-        self._rejected: dict[str, int] = {}  # topic -> input messages rejected by the checks
-        self._last_rejection = ""
-        self._rejection_kinds: dict[str, str] = {}  # topic -> the last reason's kind
-        self._sources: dict[str, _Source] = {}  # chain input -> its expected publisher
-        self._checked: dict[str, Callable[[Any], None]] = {}  # topic -> callback behind checks
-        # a topic with two readers -> (monotonic time, CDR) of the messages taken lately
-        self._recent_messages: dict[str, list[tuple[float, bytes]]] = {}
-        self._stranger_events = 0
-        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
-        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
-        self.create_timer(0.25, self._look_at_sources, clock=self.steady)
 
     @property
     def _safe_from_strangers(self) -> bool:
@@ -280,55 +254,56 @@ class DpNode(LifecycleNode, Generic[T]):
         publisher this reader cannot match is logged at debug level, not as a warning. once: the
         topic has two readers (both once=True); a message both deliver is taken once."""
         row = BY_NAME[topic]
-
-        def checked(msg: Any) -> None:
-            if source is not None and not self._trusted(source):
-                return
-            if once and self._seen_through_the_other_reader(topic, serialize_message(msg)):
-                return
-            reason = header_problem(msg, 0, 0.0)  # a valid stamp, the right frame
-            if reason is not None:
-                self._reject(topic, reason)
-                return
-            header = getattr(msg, "header", None)
-            verdict, stamp_ns = Verdict.FRESH, 0
-            if header is not None and stamp_window:
-                stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-                verdict, reason = self._judge(stamp_ns)
-                if verdict in (Verdict.STALE, Verdict.FUTURE):
-                    self._reject(topic, reason)
-                    return
-            problem = value_problem(msg)
-            if problem is None:
-                self._rejection_kinds.pop(topic, None)  # an episode of rejections is over
-                if header is not None and stamp_window and row.chain:
-                    if verdict is Verdict.NEW_TIMELINE:
-                        self.log.warning(f"{topic}: {reason}; restarting from it")
-                        self.new_timeline()
-                    self._freshness.taken(stamp_ns, verdict)
-                callback(msg)
-                return
-            reason = problem
-            self._reject(topic, reason)
-            if on_invalid is not None:
-                on_invalid(msg)
-
+        reader = _Reader(topic, row.chain, callback, stamp_window, on_invalid, once)
         sub = self.create_subscription(
             message_class(row.type),
             topic,
-            checked,
+            functools.partial(self._through_checks, reader),
             copy_of(qos or PROFILES[row.qos]),
             qos_overriding_options=_overridable(topic) if qos is None else None,
             event_callbacks=self._debug_incompatible(topic) if quiet_incompatible else None,
         )
         self._endpoints.append(sub)
-        source = _Source(row.publisher, sub) if row.publisher in NODES else None
-        if source is not None:
-            self._sources[topic] = source
-        self._checked[topic] = checked
+        if row.publisher in NODES:
+            reader.source = self._sources.watch(topic, row.publisher, sub)
+        self._readers[topic] = reader
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))
         return sub
+
+    def _through_checks(self, reader: _Reader, msg: Any) -> None:
+        """Every message of a subscription: its source, then the checks; only a message that
+        passes them all reaches the node's callback."""
+        topic = reader.topic
+        if reader.source is not None and not self._sources.trusted(reader.source):
+            return
+        if reader.once and self._seen_through_the_other_reader(topic, serialize_message(msg)):
+            return
+        reason = header_problem(msg, 0, 0.0)  # a valid stamp, the right frame
+        if reason is not None:
+            self._reject(topic, reason)
+            return
+        header = getattr(msg, "header", None)
+        verdict, stamp_ns = Verdict.FRESH, 0
+        if header is not None and reader.stamp_window:
+            stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+            verdict, reason = self._judge(stamp_ns)
+            if verdict in (Verdict.STALE, Verdict.FUTURE):
+                self._reject(topic, reason)
+                return
+        problem = value_problem(msg)
+        if problem is not None:
+            self._reject(topic, problem)
+            if reader.on_invalid is not None:
+                reader.on_invalid(msg)
+            return
+        self._rejection_kinds.pop(topic, None)  # an episode of rejections is over
+        if header is not None and reader.stamp_window and reader.chain:
+            if verdict is Verdict.NEW_TIMELINE:
+                self.log.warning(f"{topic}: {reason}; restarting from it")
+                self.new_timeline()
+            self._freshness.taken(stamp_ns, verdict)
+        reader.callback(msg)
 
     def _seen_through_the_other_reader(self, topic: str, data: bytes) -> bool:
         """A topic read twice (once=True): the message equal byte for byte to one taken within
@@ -391,59 +366,7 @@ class DpNode(LifecycleNode, Generic[T]):
 
     def deliver(self, topic: str, msg: Any) -> None:
         """Hand a message taken from the subscription by hand through the same checks."""
-        self._checked[topic](msg)
-
-    # --- one source per chain input ----------------------------------------------------
-    def _trusted(self, source: _Source) -> bool:
-        """May a message on this input be used? Looks at the graph when the number of matched
-        publishers changed (cheap otherwise)."""
-        if source.sub.get_publisher_count() != source.matched:
-            self._identify(source)
-        if source.sole:
-            return True
-        source.ignored += 1
-        return self._safe_from_strangers is False
-
-    def _identify(self, source: _Source) -> None:
-        topic = source.sub.topic_name
-        source.matched = source.sub.get_publisher_count()
-        ns = self.get_namespace()
-        infos = self.get_publishers_info_by_topic(topic)
-        ours = [i for i in infos if i.node_name == source.node and i.node_namespace == ns]
-        others = [i for i in infos if i not in ours[:1]]
-        found = [
-            f"{i.node_namespace.rstrip('/')}/{i.node_name} (GID {bytes(i.endpoint_gid[:16]).hex()}"
-            + (
-                ", a second endpoint of that name: a dead predecessor still in discovery, or "
-                "a second graph)"
-                if i.node_name == source.node and i.node_namespace == ns
-                else ")"
-            )
-            for i in others
-        ]
-        # the graph must name the one endpoint DDS matched (a lagging graph is not trusted)
-        source.sole = len(ours) == 1 and not others and source.matched == 1
-        if found and found != source.others:
-            self._stranger_events += 1
-            action = "its input ignored" if self._safe_from_strangers else "reported only"
-            self.log.error(
-                f"stranger on {topic}: {', '.join(found)}; only {ns.rstrip('/')}/{source.node} "
-                f"may publish it; {action}"
-            )
-        elif source.others and not found:
-            self.log.info(f"{topic}: the stranger is gone; input accepted again")
-        source.others = found
-
-    def _look_at_sources(self) -> None:
-        """Notice strangers that come and go even when no message arrives."""
-        for source in self._sources.values():
-            if not source.sole or source.sub.get_publisher_count() != source.matched:
-                self._identify(source)
-
-    def strangers(self) -> list[str]:
-        return [
-            f"{s.sub.topic_name}: {', '.join(s.others)}" for s in self._sources.values() if s.others
-        ]
+        self._through_checks(self._readers[topic], msg)
 
     def _reject(self, topic: str, reason: str) -> None:
         count = self._rejected.get(topic, 0) + 1
@@ -464,17 +387,7 @@ class DpNode(LifecycleNode, Generic[T]):
         short = [f"{name} {count()}/{need}" for name, count, need in self._links if count() < need]
         if not self._safe_from_strangers:
             return short
-        for topic, source in self._sources.items():
-            if source.sub.get_publisher_count() > 0 and not source.sole:
-                self._identify(source)
-                if not source.sole:
-                    seen = (
-                        "also " + ", ".join(source.others)
-                        if source.others
-                        else "not in the ROS graph yet"
-                    )
-                    short.append(f"{topic} (source {source.node}: {seen})")
-        return short
+        return short + self._sources.unidentified()
 
     # --- lifecycle ----------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -581,8 +494,8 @@ class DpNode(LifecycleNode, Generic[T]):
             manager = info.node_name in MANAGERS and info.node_namespace == ns
             if exclude_managers and manager:
                 continue
-            gid = bytes(info.endpoint_gid[:16]).hex()
-            found.append(f"{info.node_namespace.rstrip('/')}/{info.node_name} (GID {gid})")
+            gid = bytes(info.endpoint_gid)
+            found.append(endpoint_name(info.node_namespace, info.node_name, gid) + ")")
         return found
 
     def _guard_node_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -636,7 +549,7 @@ class DpNode(LifecycleNode, Generic[T]):
         self._endpoints.clear()
         self._links.clear()
         self._sources.clear()
-        self._checked.clear()
+        self._readers.clear()
         self._recent_messages.clear()
         self._inputs.clear()
 
@@ -701,11 +614,11 @@ class DpNode(LifecycleNode, Generic[T]):
         if self._rejected:
             total = sum(self._rejected.values())
             problems.append(f"{total} inputs rejected (last: {self._last_rejection})")
-        for topic, source in self._sources.items():
+        for topic, source in self._sources.by_topic.items():
             if source.ignored:
                 values[f"ignored_for_strangers[{topic}]"] = source.ignored
-        values["stranger_events"] = self._stranger_events
-        strangers = self.strangers()
+        values["stranger_events"] = self._sources.events
+        strangers = self._sources.strangers()
         if problems and level == OK:
             level = WARN
         if strangers:
@@ -736,189 +649,3 @@ def _overridable(topic: str) -> QoSOverridingOptions | None:
     if topic not in SENSOR_PATH:
         return None
     return QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY])
-
-
-def diagnostics_msg(
-    node: Any,
-    level: Any,
-    name: str,
-    message: str,
-    values: dict[str, Any],
-    stamp_ns: int | None = None,
-) -> DiagnosticArray:
-    """One status of `node` (its namespace the hardware id), stamped stamp_ns (default: the
-    node's clock)."""
-    status = DiagnosticStatus(
-        level=level,
-        name=name,
-        message=message,
-        hardware_id=node.get_namespace(),
-        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
-    )
-    msg = DiagnosticArray(status=[status])
-    if stamp_ns is None:
-        msg.header.stamp = node.get_clock().now().to_msg()
-    else:
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-    return msg
-
-
-def apply_rt_priority() -> str:
-    """SCHED_FIFO at $DP_HIL_RT_PRIORITY (set by `dp-hil run --mode realtime`), if allowed.
-
-    The nodes are event-driven (they sleep in spin_once), so a real-time class only shortens
-    their wake-up latency; without the privilege the node runs normally. Returns the line to
-    log once the node exists ("" when no class was asked for).
-    """
-    value = os.environ.get(RT_PRIORITY_ENV, "")
-    if not value or value == "0":
-        return ""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(value)))
-    except (OSError, ValueError) as exc:
-        return f"real-time scheduling not available ({exc}); running with normal priority"
-    return f"real-time scheduling: SCHED_FIFO priority {value} (every thread of the process)"
-
-
-class StopFlag:
-    """SIGINT/SIGTERM set `requested` (instead of rclpy's handlers, which end busy nodes with
-    tracebacks); as a context manager it restores the previous handlers on exit."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._previous: dict[int, Any] = {}
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._previous[sig] = signal.signal(sig, self._handle)
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        self.requested = True
-
-    def __enter__(self) -> StopFlag:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-
-
-def init_process(args: Sequence[str] | None) -> StopFlag:
-    """rclpy for a node process (its --ros-args), without rclpy's signal handlers."""
-    rclpy.init(
-        args=None if args is None else list(args), signal_handler_options=SignalHandlerOptions.NO
-    )
-    return StopFlag()
-
-
-def params_file_problem(args: Sequence[str]) -> str:
-    """Why a --params-file of args is not a readable YAML file ("" if none is, or all are)."""
-    for flag, path in itertools.pairwise(args):
-        if flag != "--params-file":
-            continue
-        try:
-            yaml.safe_load(Path(path).read_text())
-        except OSError as exc:
-            return f"--params-file {path}: {exc.strerror}"
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f"line {mark.line + 1}: " if mark is not None else ""
-            problem = getattr(exc, "problem", None) or type(exc).__name__
-            return f"--params-file {path}: not valid YAML ({where}{problem})"
-    return ""
-
-
-def make_executor(kind: str | None = None, context: Any = None) -> Executor:
-    """The executor named by kind (default: $DP_HIL_EXECUTOR, else "events")."""
-    kind = kind or os.environ.get(EXECUTOR_ENV) or EXECUTORS[0]
-    if kind not in EXECUTORS:
-        raise ValueError(f"executor must be one of {list(EXECUTORS)}, got {kind!r}")
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
-
-
-def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM; exit code 2 on bad parameters."""
-    # before rclpy.init: the middleware's threads (receive, event, asynchronous publishing)
-    # inherit the class, so none of them waits behind the recorder or the launcher
-    rt_note = apply_rt_priority()
-    bad_file = params_file_problem(sys.argv[1:] if args is None else args)
-    if bad_file:  # rcl would print its own parse error first, then fail
-        print(f"[dp_hil] invalid arguments: {bad_file}", file=sys.stderr, flush=True)
-        return EXIT_BAD_PARAMETER
-    try:
-        stop = init_process(args)
-    except RuntimeError as exc:  # rcl's RCLError, e.g. a --params-file that is not YAML
-        reason = str(exc).split(", at /")[0].removeprefix("failed to initialize rcl: ")
-        print(f"[dp_hil] invalid arguments: {reason}", file=sys.stderr, flush=True)
-        return EXIT_BAD_PARAMETER
-    try:
-        node = factory()
-    except (ValueError, TypeError, ParameterException) as exc:
-        print(f"[dp_hil] invalid parameter: {exc}", file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        return EXIT_BAD_PARAMETER
-    # Objects built at start-up live for the whole run: keep the collector from walking them
-    # again and again in the control loop (collections of a big heap cost milliseconds).
-    gc.collect()
-    gc.freeze()
-    if rt_note:
-        node.log.info(rt_note)
-    try:
-        executor = make_executor()
-    except ValueError as exc:
-        print(f"[dp_hil] invalid ${EXECUTOR_ENV}: {exc}", file=sys.stderr, flush=True)
-        node.destroy_node()  # type: ignore[no-untyped-call]
-        rclpy.try_shutdown()
-        return EXIT_BAD_PARAMETER
-    executor.add_node(node)
-    profile_dir = os.environ.get(PROFILE_DIR_ENV, "")
-    profiler = cProfile.Profile() if profile_dir and os.environ.get(CPROFILE_ENV) else None
-    before = resource.getrusage(resource.RUSAGE_SELF)  # start-up excluded from the figures
-    if profiler is not None:
-        profiler.enable()
-    hint_at = time.monotonic() + UNCONFIGURED_HINT_S
-    try:
-        while not stop.requested and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-            if isinstance(node, DpNode) and node.lifecycle_state() == "finalized":
-                node.log.info("finalized (shutdown transition): the process ends")
-                break
-            if hint_at and time.monotonic() > hint_at:
-                hint_at = 0.0
-                if isinstance(node, DpNode) and node.lifecycle_state() == "unconfigured":
-                    name = node.get_fully_qualified_name()
-                    node.log.info(
-                        f"{name} is a managed node, still unconfigured: `ros2 run dp_hil "
-                        f"lifecycle_manager` (same namespace) brings the graph up, or `ros2 "
-                        f"lifecycle set {name} configure` then `activate`"
-                    )
-        node.drain(executor)
-    finally:
-        if profiler is not None:
-            profiler.disable()
-            profiler.dump_stats(str(Path(profile_dir) / f"{node.get_name()}.prof"))
-        if profile_dir:
-            usage = resource.getrusage(resource.RUSAGE_SELF)
-            (Path(profile_dir) / f"{node.get_name()}.usage.json").write_text(
-                json.dumps(
-                    {
-                        "cpu_user_s": usage.ru_utime - before.ru_utime,
-                        "cpu_system_s": usage.ru_stime - before.ru_stime,
-                        "voluntary_switches": usage.ru_nvcsw - before.ru_nvcsw,
-                        "involuntary_switches": usage.ru_nivcsw - before.ru_nivcsw,
-                    }
-                )
-            )
-        node.finish()  # also after an exception: the recorder must close its bag
-        executor.remove_node(node)
-        node.destroy_node()  # type: ignore[no-untyped-call]
-        rclpy.try_shutdown()
-    # Everything is closed and DDS has said goodbye. Leave now: the interpreter's teardown would
-    # free rclpy's remaining C++ objects (the lifecycle state machine among them) in an
-    # arbitrary order, and once in many hundred exits that aborted a process here (glibc
-    # "malloc_consolidate(): unaligned fastbin chunk detected") after a complete run.
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)

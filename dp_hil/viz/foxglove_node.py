@@ -33,10 +33,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
+from dp_common.params import EXIT_BAD_PARAMETER
 from dp_common.thrusters import CS2_THRUSTERS
 from dp_hil.bag.bagfile import leading_stamp_ns, message_definition
 from dp_hil.ros.conversions import eta_from_pose, stamp_ns
-from dp_hil.ros.node import init_process
+from dp_hil.ros.process import init_process
 from dp_hil.ros.qos import SETPOINT_LIVE_QOS, SETPOINT_QOS
 from dp_hil.ros.topics import SETPOINT, THRUST_COMMAND, TOPICS, TRUTH_POSE, message_class
 from dp_hil.viz.scene import scene, transforms
@@ -44,7 +45,6 @@ from dp_hil.viz.scene import scene, transforms
 DEFAULT_PORT = 8765
 SCENE_RATE_HZ = 10.0
 TRACK_POINTS = 4000  # the track keeps the last this many poses, one per scene update
-EXIT_BAD_PARAMETER = 2
 VIEW_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=50,
