@@ -9,7 +9,7 @@ SCENARIO ?= config/scenarios/paper.yaml
 DOMAIN_ID ?= $(or $(ROS_DOMAIN_ID),0)
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo simulate colcon test lint typecheck clean
+.PHONY: demo simulate colcon test test-fast lint typecheck clean
 
 $(STAMP): requirements.txt setup.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,8 +30,15 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy
 
+# The tiers (test/README.md): unit and loop tests are CPU only and share both cores (pytest-xdist);
+# node and graph tests start DDS participants and real processes, one test at a time.
 test: lint typecheck
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 test/unit test/loop
+	$(PY) -m pytest test/node test/graph
+
+# the edit loop: lint, types and the unit tests
+test-fast: lint typecheck
+	$(PY) -m pytest -q -n 2 test/unit
 
 colcon: $(STAMP)
 	$(VENV)/bin/colcon build --base-paths . --build-base build --install-base install

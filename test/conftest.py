@@ -13,6 +13,9 @@ from typing import Any
 
 import pytest
 
+from test import fault_table
+from test.disk import mount_small_disk
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 # the launcher's Fast DDS profile (quick discovery of late-starting processes), for the test
 # process's own nodes and every process it starts
@@ -65,38 +68,22 @@ def no_node_survives():
 
 
 def pytest_terminal_summary(terminalreporter: Any) -> None:
-    """The fault table of test_faults.py, when it ran."""
-    import sys
-
-    module = sys.modules.get("test.test_faults")
-    table = getattr(module, "TABLE", None)
-    if table:
-        terminalreporter.section("fault table (realtime graph, test_faults.py)")
-        for line in [*table, "", *getattr(module, "NOTES", [])]:
+    """The fault table the fault tests filled (test/fault_table.py), when they ran."""
+    if fault_table.rows():
+        terminalreporter.section("fault table (realtime graph, test/graph/test_faults.py)")
+        for line in [*fault_table.table(), "", *fault_table.NOTES]:
             terminalreporter.write_line(line)
-    config = getattr(module, "CONFIG_TABLE", None)
-    if config:
-        terminalreporter.section("configuration errors (test_faults.py)")
-        for line in ["| file | result | message |", "|---|---|---|", *config]:
+    if fault_table.CONFIG_TABLE:
+        terminalreporter.section("configuration errors (test/graph/test_faults.py)")
+        for line in ["| file | result | message |", "|---|---|---|", *fault_table.CONFIG_TABLE]:
             terminalreporter.write_line(line)
-
-
-def _mount(where: Path, size_kib: int) -> None:
-    where.mkdir(parents=True, exist_ok=True)
-    out = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={size_kib}k", "tmpfs", str(where)],
-        capture_output=True,
-        text=True,
-    )
-    if out.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here ({out.stderr.strip() or out.returncode})")
 
 
 @pytest.fixture
 def small_disk(tmp_path: Path) -> Iterator[Path]:
     """A real 4 MiB tmpfs (needs root, as CI runs; skipped with the reason otherwise)."""
     disk = tmp_path / "disk"
-    _mount(disk, 4096)
+    mount_small_disk(disk, 4096)
     try:
         yield disk
     finally:

@@ -1,0 +1,26 @@
+"""The fault table as the fault tests measure it (test/graph/test_faults.py fills it run by run);
+the test run prints it at its end (test/conftest.py) and writes it to runs/fault_table.md."""
+
+from pathlib import Path
+
+HEADER = (
+    "| fault | detection | reaction | control back after | lost | off station |",
+    "|---|---|---|---|---|---|",
+)
+# the rows of each run, in the table's order: the faults run, the time run, the runs that end
+SECTIONS: dict[str, list[str]] = {"faults": [], "time": [], "ends": []}
+NOTES: list[str] = []  # lines under the table
+CONFIG_TABLE: list[str] = []  # "| file | result | message |" rows of the configuration errors
+
+
+def rows() -> list[str]:
+    return [row for section in SECTIONS.values() for row in section]
+
+
+def table() -> list[str]:
+    return [*HEADER, *rows()]
+
+
+def write(path: Path = Path("runs/fault_table.md")) -> None:
+    path.parent.mkdir(exist_ok=True)
+    path.write_text("\n".join([*table(), "", *NOTES]) + "\n")
