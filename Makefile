@@ -33,12 +33,12 @@ typecheck: $(STAMP)
 # The tiers (test/README.md): unit and loop tests are CPU only and share both cores (pytest-xdist);
 # node and graph tests start DDS participants and real processes, one test at a time.
 test: lint typecheck
-	$(PY) -m pytest -n 2 test/unit test/loop
+	$(PY) -m pytest -n 2 --dist worksteal test/unit test/loop
 	$(PY) -m pytest test/node test/graph
 
 # the edit loop: lint, types and the unit tests
 test-fast: lint typecheck
-	$(PY) -m pytest -q -n 2 test/unit
+	$(PY) -m pytest -q -n 2 --dist worksteal test/unit
 
 colcon: $(STAMP)
 	$(VENV)/bin/colcon build --base-paths . --build-base build --install-base install
