@@ -31,6 +31,7 @@ COMMANDS = (
     "bench",
     "keystore",
     "params",
+    "topics",
 )
 ROS_MODULES = ("rclpy", "rosidl_runtime_py", "rpyutils", "ament_index_python")
 
