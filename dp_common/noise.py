@@ -10,7 +10,7 @@ The generator is SplitMix64 (Steele, Lea and Flood 2014, the seeding generator o
 SplittableRandom and of numpy's SeedSequence family): the 64-bit finalizer applied to a Weyl
 sequence, here keyed by a hash of (seed, stream, k); uniforms from the top 53 bits, normals by
 the Box-Muller transform. It is vectorised over any shape of seeds, which numpy's own
-generators (one object per seed and sample, ~12 us each) are not.
+generators (one object per seed and sample: docs/performance.md) are not.
 """
 
 from __future__ import annotations

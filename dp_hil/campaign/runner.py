@@ -125,6 +125,53 @@ def batches(cells: dict[str, Cell], size: int) -> list[list[str]]:
     return [keys[i : i + size] for keys in groups.values() for i in range(0, len(keys), size)]
 
 
+def _not_stored(campaign: Campaign, out: Path, outcome: Outcome) -> list[Cell]:
+    """The cells without a stored result; the stored ones go into outcome as reused."""
+    todo: list[Cell] = []
+    for cell in campaign.cells:
+        record = load_stored(out, cell)
+        if record is None:
+            todo.append(cell)
+        else:
+            outcome.stored[cell.key] = record
+            outcome.reused.append(cell.key)
+    return todo
+
+
+def _compute(
+    client: Any,
+    unique: dict[str, Cell],
+    batch: int,
+    out: Path,
+    outcome: Outcome,
+    bar: Progress | None,
+) -> None:
+    """Submit the cells in batches, store each result as it comes."""
+    from distributed import as_completed
+
+    futures = {}
+    for keys in batches(unique, batch):
+        cells = [(unique[k].data["name"], unique[k].params) for k in keys]
+        task = run_batch if len(cells) > 1 else _run_one
+        # a key Dask has never seen: for a key it still holds (another batching of the same
+        # cells, submitted before) it would hand back that task's result
+        name = f"cells-{keys[0][:16]}x{len(keys)}-{uuid.uuid4().hex[:12]}"
+        futures[client.submit(task, cells, key=name, pure=False)] = keys
+    for future in as_completed(futures):
+        keys = futures.pop(future)
+        results = future.result()
+        future.release()  # stored: the cluster forgets it, a lost worker cannot take it along
+        # and have it computed again
+        ok = True
+        for key, result in zip(keys, results, strict=True):
+            record = store(out, unique[key], result)
+            outcome.stored[key] = record
+            outcome.computed.append(key)
+            ok = ok and bool(record["ok"])
+        if bar is not None:
+            bar.update(unique[keys[0]].group, ok, len(keys))
+
+
 def run_campaign(
     campaign: Campaign,
     out: Path,
@@ -142,14 +189,7 @@ def run_campaign(
         raise ValueError(f"--batch must be an integer >= 1, got {batch!r}")
     started = time.monotonic()
     outcome = Outcome()
-    todo: list[Cell] = []
-    for cell in campaign.cells:
-        record = load_stored(out, cell)
-        if record is None:
-            todo.append(cell)
-        else:
-            outcome.stored[cell.key] = record
-            outcome.reused.append(cell.key)
+    todo = _not_stored(campaign, out, outcome)
     unique = {c.key: c for c in todo}  # two identical cells are one computation
     own = client is None and bool(unique)
     if own:  # before the header: an unreachable scheduler is the one line the user sees
@@ -163,30 +203,8 @@ def run_campaign(
             f"{len(unique)} to run\n"
         )
     if unique:
-        from distributed import as_completed
-
         try:
-            futures = {}
-            for keys in batches(unique, batch):
-                cells = [(unique[k].data["name"], unique[k].params) for k in keys]
-                task = run_batch if len(cells) > 1 else _run_one
-                # a key Dask has never seen: for a key it still holds (another batching of the
-                # same cells, submitted before) it would hand back that task's result
-                name = f"cells-{keys[0][:16]}x{len(keys)}-{uuid.uuid4().hex[:12]}"
-                futures[client.submit(task, cells, key=name, pure=False)] = keys
-            for future in as_completed(futures):
-                keys = futures.pop(future)
-                results = future.result()
-                future.release()  # stored: the cluster forgets it, a lost worker cannot
-                # take it along and have it computed again
-                ok = True
-                for key, result in zip(keys, results, strict=True):
-                    record = store(out, unique[key], result)
-                    outcome.stored[key] = record
-                    outcome.computed.append(key)
-                    ok = ok and bool(record["ok"])
-                if progress is not None:
-                    bar.update(unique[keys[0]].group, ok, len(keys))
+            _compute(client, unique, batch, out, outcome, bar if progress is not None else None)
         finally:
             if own:
                 close_client(client)

@@ -187,14 +187,29 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         if key not in _TOP_LEVEL:
             raise ValueError(f"{key}: unknown key; allowed: {sorted(set(_TOP_LEVEL))}")
     p = _Params()
+    _timing(data, p)
+    _sensors(data.get("sensors", "ideal"), p)
+    _vessel_and_model(data, p)
+    _initial_and_setpoint(data, p)
+    _choices(data, p)
+    _prefix_sections(data, p)
+    _node_sections(data, p)
+    return p.values
+
+
+def _timing(data: Mapping[str, Any], p: _Params) -> None:
     for key in ("rate_hz", "duration_s"):
         if key in data:
             p.put("plant", key, data[key], key)
     if "rate_hz" in data:  # the estimator's sensor schedule and the gains' check follow it
         for node in RATE_FOLLOWERS:
             p.put(node, "rate_hz", data["rate_hz"], "rate_hz")
-    _sensors(data.get("sensors", "ideal"), p)
 
+
+def _vessel_and_model(data: Mapping[str, Any], p: _Params) -> None:
+    """`vessel` is the truth the plant integrates; `model` (default: the vessel) what the
+    observer, the controller and the allocator believe; allocation.thrust_limits_N overrides
+    the allocator's limits."""
     vessel = _section(data, "vessel", ("M", "D", "thrusters"))
     model = _section(data, "model", ("M", "D", "thrusters"))
     for matrix in ("M", "D"):
@@ -216,14 +231,10 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         else physical
     )
     allocation = _section(data, "allocation", ("method", "weights", "thrust_limits_N"))
+    source = "model.thrusters" if "thrusters" in model else "vessel.thrusters"
     for name, values in modelled.items():
         if name != "thrusters.max_thrust_N" or "thrust_limits_N" not in allocation:
-            p.put(
-                "allocator",
-                name,
-                values,
-                "model.thrusters" if "thrusters" in model else "vessel.thrusters",
-            )
+            p.put("allocator", name, values, source)
     if "thrust_limits_N" in allocation:
         p.put(
             "allocator",
@@ -232,6 +243,8 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             "allocation.thrust_limits_N",
         )
 
+
+def _initial_and_setpoint(data: Mapping[str, Any], p: _Params) -> None:
     initial = _section(data, "initial", ("x", "y", "psi_deg", "nu"))
     if initial:
         p.put(
@@ -254,6 +267,9 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             "setpoint",
         )
 
+
+def _choices(data: Mapping[str, Any], p: _Params) -> None:
+    """The observer (or none), its thrust input, the control law."""
     if "observer" in data and not isinstance(data["observer"], Mapping):
         kind = str(data["observer"])
         if kind not in OBSERVERS:
@@ -270,6 +286,9 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     if "control_law" in data:
         p.put("controller", "law", data["control_law"], "control_law")
 
+
+def _prefix_sections(data: Mapping[str, Any], p: _Params) -> None:
+    """A section whose keys are parameters `<section>.<key>` of every node that has them."""
     for section in PREFIX_SECTIONS:
         for key, value in _section(data, section, tuple(data.get(section) or ())).items():
             name = f"{section}.{key}"
@@ -286,6 +305,10 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
                 raise ValueError(f"{name}: unknown key; allowed: {known}")
             for node in nodes:
                 p.put(node, name, value, name)
+
+
+def _node_sections(data: Mapping[str, Any], p: _Params) -> None:
+    """A section named after a node: that node's parameters by their ROS names."""
     for node, contract in CONTRACTS.items():
         passed = data.get(node)
         if isinstance(passed, Mapping):
@@ -296,7 +319,6 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
                         f"allowed: {sorted(s.name for s in contract.specs)}"
                     )
                 p.put(node, str(name), value, f"{node}.{name}")
-    return p.values
 
 
 @dataclass(frozen=True, eq=False)
