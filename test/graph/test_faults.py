@@ -482,7 +482,7 @@ def _row(fault: Fault, lab: Lab, until: float) -> tuple[str, float | None, float
             if t > first_lost and len(run) == SETTLED and not lost_set & {r for r, _ in run}:
                 back = t - fault.cleared_at
                 break
-    elif not fault.interrupts:
+    else:  # no sample went without the allocator's command: control never left
         back = 0.0
     back = None if back is None else max(0.0, back)
     fmt = lambda x: "-" if x is None else f"{x:.2f} s"  # noqa: E731
