@@ -329,11 +329,23 @@ class LifecycleSupervisor:
         for departure in self.watch.due(time.monotonic()):
             self._remedy(departure, timeout_s)
 
+    def _is_there(self, name: str, wanted: Primary) -> bool:
+        """Is the node in the wanted state after all? The event of the manager's own configure
+        can arrive after it has asked for the activation (a respawned node's events come in
+        a burst once its publisher is matched): the node's answer decides, not the event."""
+        try:
+            return self._graph.primary(name, time.monotonic() + 1.0) == wanted
+        except LifecycleError:
+            return False  # no answer: judged by its event
+
     def _remedy(self, departure: Departure, timeout_s: float) -> None:
         name = departure.node
         wanted = self.watch.wanted[name]
         if self._explained(name):
             self.watch.want(name, departure.state)
+            return
+        if self._is_there(name, wanted):
+            self.watch.remedied(name)
             return
         message = departure.describe(wanted)
         restore = self.on_departure == OnDeparture.RESTORE
