@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from dp_common.choices import Mode
 from dp_hil.scenario.scenario import Scenario, merged, read_scenario_data, scenario_from_dict
 
 ALLOCATIONS = ("clip", "scale", "qp")
@@ -135,7 +136,7 @@ def graph_runner(out_dir: Path, domain_id: int | None) -> Callable[[Scenario], d
         from dp_hil.graph.launcher import run_graph
 
         safe = scn.name.replace("/", "_").replace("[", "_").replace("]", "").replace("+", "p")
-        result = run_graph(scn, "lockstep", out_dir / safe, domain_id, progress=None)
+        result = run_graph(scn, Mode.LOCKSTEP, out_dir / safe, domain_id, progress=None)
         metrics = row_metrics(
             result.metrics,
             result.metrics["graph"]["omega_hat_max_abs"],

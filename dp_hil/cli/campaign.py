@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from dp_common.choices import Mode
 from dp_hil.cli import options
 
 NAME = "campaign"
@@ -112,7 +113,7 @@ def _graph_cell(args: argparse.Namespace, campaign: Any, out: Path) -> int:
 
     cell = _pick_cell(campaign, args.graph)
     scn = scenario_from_params(cell.data["name"], cell.params)
-    result = run_graph(scn, "lockstep", out / "graph" / cell.key[:12], args.domain_id)
+    result = run_graph(scn, Mode.LOCKSTEP, out / "graph" / cell.key[:12], args.domain_id)
     deviation = result.trajectory.max_deviation(simulate(scn))
     worst = max(deviation.values())
     print(f"cell {cell.label} ({cell.key[:12]}): max |graph - in-process| = {worst:.3g}")

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from dp_common.choices import Mode
 from dp_hil.cli import options
 from dp_hil.cli.common import load
 
@@ -31,7 +32,7 @@ def main(args: argparse.Namespace) -> int:
     changed = scn.changed_parameters(args.mode)
     if hold:
         changed["plant"].pop("duration_s", None)
-    data = params_file_data(changed, args.namespace, use_sim_time=args.mode == "lockstep")
+    data = params_file_data(changed, args.namespace, use_sim_time=args.mode == Mode.LOCKSTEP)
     command = f"dp-hil params {args.scenario} --mode {args.mode}" + (" --duration 0" * hold)
     length = (
         "# The plant steps until it is stopped (duration_s 0); the vessel holds the setpoint.\n"

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dp_common.choices import LifecycleFrom, values
+from dp_common.choices import LifecycleFrom, Mode, values
 from dp_hil.cli import options
 from dp_hil.cli.common import FAILED_MARK, load
 from dp_hil.graph.lifecycle_policy import OnDeparture
@@ -30,7 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="refuse a scenario whose steady disturbance the thrusters cannot hold; exit 1 if "
         "the metrics read back from the bag differ from the live run's",
     )  # fmt: skip
-    options.mode(p, "lockstep", "lockstep: plant owns /clock, deterministic; realtime: wall clock")
+    options.mode(
+        p, Mode.LOCKSTEP, "lockstep: plant owns /clock, deterministic; realtime: wall clock"
+    )
     options.domain(p)
     p.add_argument("--namespace", default="/cs2", help="vessel namespace (default /cs2)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -9,6 +9,7 @@ import argparse
 import json
 from typing import Any
 
+from dp_common.choices import Mode
 from dp_hil.cli import options
 
 NAME = "topics"
@@ -24,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
     )
     p.add_argument("--namespace", default="/cs2", help="vessel namespace (default /cs2)")
-    options.mode(p, "lockstep", "the graph's mode (lockstep, the default, has /clock)")
+    options.mode(p, Mode.LOCKSTEP, "the graph's mode (lockstep, the default, has /clock)")
     options.json_flag(p, "print the rows as JSON on stdout")
 
 

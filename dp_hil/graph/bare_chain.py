@@ -24,6 +24,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
+from dp_common.choices import Mode
 from dp_common.params import EXECUTORS
 from dp_hil.ros.conversions import ns_to_time, stamp_ns
 from dp_hil.ros.process import StopFlag, make_executor
@@ -35,7 +36,7 @@ ROLES = LOOP  # the graph's four loop roles (dp_hil.ros.roster)
 PERIOD_NS = 10_000_000  # 100 Hz stamps (the chain does not wait for them)
 # the paper scenario's graph: ideal sensors with a velocity sensor, thrust from thrust/applied
 PARAMS: dict[str, dict[str, Any]] = {
-    "plant": {"sensors.velocity": True, "mode": "lockstep"},
+    "plant": {"sensors.velocity": True, "mode": Mode.LOCKSTEP},
     "observer": {"sensors.velocity": True, "thrust_source": "applied"},
     "allocator": {"publish_allocated": False},
 }

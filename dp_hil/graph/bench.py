@@ -33,6 +33,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from dp_common.choices import Mode
 from dp_common.params import EXECUTORS
 from dp_hil.graph.bare_chain import ROLES
 from dp_hil.graph.launcher import RunError, run_graph
@@ -157,7 +158,7 @@ def bench(
         for record in (True, False):
             _say(log, f"dp_hil graph, {kind} executor, lockstep, {_rec(record)}")
             out["lockstep"][f"{kind}, {_rec(record)}"] = graph(
-                scn, "lockstep", 100.0, steps, record, domain_id, executor=kind
+                scn, Mode.LOCKSTEP, 100.0, steps, record, domain_id, executor=kind
             )
     out["realtime"] = {}
     for rate, record in [*((r, True) for r in RATES_HZ), (RATES_HZ[-1], False)]:
@@ -201,7 +202,7 @@ def profile(
     if cprofile:
         os.environ[CPROFILE_ENV] = "1"
     try:
-        run = graph(scn, "lockstep", 100.0, steps, True, domain_id)
+        run = graph(scn, Mode.LOCKSTEP, 100.0, steps, True, domain_id)
     finally:
         for key, value in saved.items():
             if value is None:

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from dp_common.choices import Mode
 from dp_hil.ros.roster import CONTROL_SIDE, LOOP
 
 Condition = tuple[str, str, Any]  # (node, parameter, value)
@@ -193,7 +194,7 @@ TOPICS: tuple[Topic, ...] = (
         (),
         "clock",
         None,
-        when=("plant", "mode", "lockstep"),
+        when=("plant", "mode", Mode.LOCKSTEP),
     ),
     Topic(
         DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "every node", (), "diagnostics", None
