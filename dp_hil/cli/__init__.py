@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from types import ModuleType
@@ -85,6 +86,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ImplausibleRun as exc:  # an in-process run whose vessel left every plausible state
         print(f"dp-hil {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # `dp-hil topics | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no error at exit
+        return 0
     except OSError as exc:  # a wrong path, a directory where a file goes, no permission
         where = exc.filename if exc.filename is not None else ""
         reason = exc.strerror or type(exc).__name__

@@ -53,3 +53,21 @@ def test_the_table_prints_one_line_per_topic(capsys: pytest.CaptureFixture[str])
     ]  # fmt: skip
     assert len(lines) == len(TOPICS) + 2  # the header, the topics, the note
     assert any(line.startswith("/cs2/sensors/pose ") for line in lines)
+
+
+def test_a_reader_that_stops_early_gets_no_error() -> None:
+    """`dp-hil topics | head -1`: a closed pipe ends the command quietly, exit 0 (here the
+    reader has gone before the first write, so every write meets the closed pipe)."""
+    import os
+    import subprocess
+    import sys
+
+    cli = [sys.executable, "-c", "import sys; from dp_hil.cli import main; sys.exit(main())"]
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        done = subprocess.run([*cli, "topics"], stdout=write_end, stderr=subprocess.PIPE)
+    finally:
+        os.close(write_end)
+    assert done.returncode == 0, done.stderr.decode()
+    assert done.stderr.decode() == ""
