@@ -24,6 +24,8 @@ from dp_common.choices import Executor, StrangerAction, values
 from dp_common.thrusters import CS2_THRUSTERS, Thruster
 from dp_common.vessel import VesselModel
 
+CS2_AXES = ("surge", "surge", "sway")  # CyberShip II's thrusters as the parameter names them
+
 ParamValue = bool | int | float | str | list[float] | list[str]
 T = TypeVar("T")
 
@@ -196,7 +198,7 @@ def thruster_specs(limit_meaning: str) -> tuple[ParamSpec, ...]:
         ParamSpec("thrusters.names", [t.name for t in CS2_THRUSTERS], "thruster names, in order"),
         ParamSpec("thrusters.x", [t.x for t in CS2_THRUSTERS], "x of each thruster from CG [m]"),
         ParamSpec("thrusters.y", [t.y for t in CS2_THRUSTERS], "y (starboard) from CG [m]"),
-        ParamSpec("thrusters.axis", [t.axis for t in CS2_THRUSTERS], "surge or sway per thruster"),
+        ParamSpec("thrusters.axis", list(CS2_AXES), "surge or sway per thruster"),
         ParamSpec(
             "thrusters.max_thrust_N",
             [t.max_thrust_N for t in CS2_THRUSTERS],

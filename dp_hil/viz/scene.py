@@ -111,9 +111,9 @@ def _identity() -> Pose:
 
 
 def _thrust_arrow(thruster: Thruster, thrust_n: float) -> ArrowPrimitive:
-    """An arrow at the thruster along the force it gives the hull (surge: +x, sway: +y)."""
+    """An arrow at the thruster along the force it gives the hull (its line: surge +x, sway +y)."""
     length = min(abs(thrust_n) * ARROW_M_PER_N, ARROW_MAX_M)
-    heading = 0.0 if thruster.axis == "surge" else math.pi / 2.0
+    heading = thruster.line
     if thrust_n < 0.0:
         heading += math.pi
     return ArrowPrimitive(

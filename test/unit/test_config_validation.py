@@ -45,7 +45,7 @@ INVALID = [
     (lambda: BacksteppingConfig(K2=[7.0, 7.0]), "K2: expected 3 diagonal entries"),
     (
         lambda: Thruster("x", 0.0, 0.0, "heave"),
-        r"thruster 'x' axis must be one of \['surge', 'sway'\]",
+        r"thruster 'x' kind must be one of \['fixed', 'tunnel', 'azimuth', 'surge', 'sway'\]",
     ),
     (lambda: Thruster("x", 0.0, 0.0, "surge", 0.0), "thruster 'x' max_thrust_N must be > 0"),
     (lambda: Thruster("x", math.nan, 0.0, "surge"), "thruster 'x' x must be finite"),

@@ -9,7 +9,7 @@ from dp_allocation.allocation import AllocationConfig, allocate, feasibility
 from dp_common.thrusters import CS2_THRUSTERS, Thruster
 
 LIMITED = tuple(
-    Thruster(t.name, t.x, t.y, t.axis, lim)
+    Thruster(t.name, t.x, t.y, t.kind, lim)
     for t, lim in zip(CS2_THRUSTERS, [4.0, 4.0, 2.0], strict=True)
 )
 RNG_TAUS = np.random.default_rng(7).normal(scale=[20.0, 10.0, 3.0], size=(25, 3))
@@ -115,7 +115,7 @@ def test_qp_with_a_demand_inside_the_box_is_exact() -> None:
 )
 def test_feasibility_of_holding_the_steady_disturbance(limits, d, feasible, margin) -> None:
     thrusters = tuple(
-        Thruster(t.name, t.x, t.y, t.axis, lim)
+        Thruster(t.name, t.x, t.y, t.kind, lim)
         for t, lim in zip(CS2_THRUSTERS, limits, strict=True)
     )
     report = feasibility(AllocationConfig(thrusters), -np.asarray(d))

@@ -61,7 +61,7 @@ def test_saturate_clips_each_thruster_and_returns_a_new_array() -> None:
 
 def test_plant_step_applies_its_own_limits_and_reports_applied_force() -> None:
     weak = tuple(
-        Thruster(t.name, t.x, t.y, t.axis, lim)
+        Thruster(t.name, t.x, t.y, t.kind, lim)
         for t, lim in zip(CS2_THRUSTERS, [4.0, 4.0, 2.0], strict=True)
     )
     cfg = PlantConfig(thrusters=weak, environment=Weather(d=np.array([1.0, 1.0, 0.1])))
