@@ -50,6 +50,7 @@ setup(
     install_requires=[
         "numpy>=1.24",
         "PyYAML>=6.0",
+        "daqp>=0.7",
         "mcap>=1.1",
         "mcap-ros2-support>=0.5",
         "rosbags>=0.10",

@@ -189,9 +189,7 @@ CS2_THRUSTERS: tuple[Thruster, ...] = (
 )
 
 
-def thrust_matrix(
-    thrusters: Sequence[Thruster], angles: Sequence[float] | None = None
-) -> FloatArray:
+def thrust_matrix(thrusters: Sequence[Thruster], angles: ArrayLike | None = None) -> FloatArray:
     """B of eq (4), shape (3, n): tau = B u for thruster forces u [N] along the thrusters'
     angles (default: their own lines; an azimuth's at `angles`).
 
@@ -199,7 +197,8 @@ def thrust_matrix(
     """
     if angles is None:
         return np.column_stack([t.column() for t in thrusters])
-    return np.column_stack([t.column(a) for t, a in zip(thrusters, angles, strict=True)])
+    at = np.asarray(angles, dtype=float)
+    return np.column_stack([t.column(float(a)) for t, a in zip(thrusters, at, strict=True)])
 
 
 def extended_matrix(thrusters: Sequence[Thruster]) -> FloatArray:
