@@ -33,6 +33,7 @@ COMMANDS = (
     "keystore",
     "params",
     "topics",
+    "vessels",
 )
 ROS_MODULES = ("rclpy", "rosidl_runtime_py", "rpyutils", "ament_index_python")
 
