@@ -1,4 +1,6 @@
 """The simulated vessel as one pure step: saturate the command (eq 22), apply B (eq 4), integrate.
+With thruster dynamics (a lag, a rate limit or an azimuth: dp_plant/thruster_dynamics.py) the
+command is what the thrusters follow, sub-step by sub-step, and B is taken at their angles.
 
 This is what a real vessel replaces in a HIL rig: thruster command in, measured state out.
 """
@@ -18,6 +20,14 @@ from dp_common.validation import vector
 from dp_common.vessel import VesselModel
 from dp_plant.dynamics import rk4_step
 from dp_plant.environment import Environment, Weather, current_load, parts_vector
+from dp_plant.thruster_dynamics import (
+    Actuators,
+    ThrusterModel,
+    dynamic,
+    generalized_force,
+    initial_actuators,
+    settle,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,6 +44,7 @@ class PlantConfig:
     substeps: int = 4
     B: FloatArray = field(init=False, repr=False)
     limits: FloatArray = field(init=False, repr=False)
+    actuators: ThrusterModel | None = field(init=False, repr=False)  # None: eq 22 at once
 
     def __post_init__(self) -> None:
         if not self.thrusters:
@@ -45,6 +56,8 @@ class PlantConfig:
             raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
         object.__setattr__(self, "B", thrust_matrix(self.thrusters))
         object.__setattr__(self, "limits", thrust_limits(self.thrusters))
+        model = ThrusterModel.of(self.thrusters) if dynamic(self.thrusters) else None
+        object.__setattr__(self, "actuators", model)
 
     @property
     def thruster_names(self) -> tuple[str, ...]:
@@ -63,6 +76,7 @@ class PlantState:
     nu: FloatArray
     environment: Any = None
     motion: FloatArray | None = None
+    actuators: Actuators | None = None  # the thrusters' own state, with thruster dynamics
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,8 +84,10 @@ class PlantStep:
     """Result of one sample period: the next state and what the thrusters really did."""
 
     state: PlantState
-    u_applied: FloatArray  # per-thruster force after saturation [N], shape (n,)
-    tau_applied: FloatArray  # B u_applied, generalized force [N, N, N m], shape (3,)
+    u_applied: FloatArray  # per-thruster force after saturation [N], shape (n,) (delivered at
+    # the period's end, with thruster dynamics; their angles: state.actuators)
+    tau_applied: FloatArray  # B u_applied, generalized force [N, N, N m], shape (3,) (the
+    # sub-steps' mean, with thruster dynamics)
     d: FloatArray  # disturbance over the period incl. the current's D R^T v_c at its start, (3,)
     environment: FloatArray  # the truth topic's values over the period (PART_NAMES order)
 
@@ -81,17 +97,30 @@ def initial_state(
 ) -> PlantState:
     eta = vector("initial eta", eta0, 3)
     env = cfg.environment.initial(seed)
+    actuators = initial_actuators(cfg.thrusters) if cfg.actuators is not None else None
     return PlantState(
-        eta, vector("initial nu", nu0, 3), env, cfg.environment.motion(env, 0.0, heading(eta))
+        eta,
+        vector("initial nu", nu0, 3),
+        env,
+        cfg.environment.motion(env, 0.0, heading(eta)),
+        actuators,
     )
 
 
 def plant_step(
-    cfg: PlantConfig, state: PlantState, u_command: ArrayLike, t: float, dt: float
+    cfg: PlantConfig,
+    state: PlantState,
+    u_command: ArrayLike,
+    t: float,
+    dt: float,
+    angles: ArrayLike | None = None,
+    failed: ArrayLike | None = None,
 ) -> PlantStep:
     """Apply the zero-order-held thruster command over [t, t + dt] and integrate eq (1)-(2).
 
-    One vessel (u (n,), state vectors (3,)) or a batch of them (u (N, n), states (N, 3))."""
+    One vessel (u (n,), state vectors (3,)) or a batch of them (u (N, n), states (N, 3)).
+    With thruster dynamics: angles, the azimuths' commanded angles (None: where they are);
+    failed, the thrusters lost (None: as before)."""
     u = np.asarray(u_command, dtype=float)
     if u.shape[-1:] != cfg.limits.shape[-1:] or u.ndim > 2:
         raise ValueError(
@@ -100,12 +129,23 @@ def plant_step(
         )
     if not np.all(np.isfinite(u)):
         raise ValueError(f"thruster command must be finite, got {u.tolist()}")
-    u_applied = saturate(u, cfg.limits)
-    tau_applied = mv(cfg.B, u_applied)
     sea, env = cfg.environment.step(state.environment, t, dt, state.eta, state.nu)
-    eta, nu = rk4_step(
-        state.eta, state.nu, tau_applied, sea.force, cfg.model, dt, cfg.substeps, sea.current
-    )
+    actuators = state.actuators
+    if cfg.actuators is None or actuators is None:  # eq 22 and B at once (the paper's)
+        u_applied = saturate(u, cfg.limits)
+        tau_applied = mv(cfg.B, u_applied)
+        eta, nu = rk4_step(
+            state.eta, state.nu, tau_applied, sea.force, cfg.model, dt, cfg.substeps, sea.current
+        )
+    else:
+        aim = actuators.angle if angles is None else np.asarray(angles, dtype=float)
+        broken = actuators.failed if failed is None else np.asarray(failed, dtype=bool)
+        h, eta, nu, forces = dt / cfg.substeps, state.eta, state.nu, []
+        for _ in range(cfg.substeps):
+            actuators = settle(cfg.actuators, actuators, u, aim, broken, h)
+            forces.append(generalized_force(cfg.thrusters, actuators))
+            eta, nu = rk4_step(eta, nu, forces[-1], sea.force, cfg.model, h, 1, sea.current)
+        u_applied, tau_applied = actuators.thrust, np.mean(forces, axis=0)
     d = sea.force
     parts = sea.parts
     if sea.current is not None:  # the lumped disturbance the observer is to estimate
@@ -117,7 +157,11 @@ def plant_step(
         parts = {**parts, "waves": waves}
     motion = cfg.environment.motion(env, t + dt, heading(eta))
     return PlantStep(
-        PlantState(eta, nu, env, motion), u_applied, tau_applied, d, parts_vector(parts)
+        PlantState(eta, nu, env, motion, actuators),
+        u_applied,
+        tau_applied,
+        d,
+        parts_vector(parts),
     )
 
 
