@@ -60,6 +60,18 @@ class AllocationConfig:
                 f"allocation method 'qp' enumerates 3^n faces; {len(self.thrusters)} thrusters "
                 f"> {MAX_QP_THRUSTERS}"
             )
+        turning = [t.name for t in self.thrusters if t.rotates]
+        if turning:
+            raise ValueError(
+                f"thrusters {turning} are azimuths: allocation method {self.method!r} works "
+                "on fixed thrusters; use pinv or constrained"
+            )
+        uneven = [t.name for t in self.thrusters if t.astern_N != t.max_thrust_N]
+        if uneven:
+            raise ValueError(
+                f"thrusters {uneven} have other limits astern than ahead: allocation method "
+                f"{self.method!r} clips to +/- one limit; use constrained"
+            )
         b = thrust_matrix(self.thrusters)
         if b.shape[1] < 3:
             raise ValueError(

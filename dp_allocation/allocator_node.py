@@ -8,7 +8,8 @@ from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 
-from dp_allocation.allocation import allocate
+from dp_allocation.allocation import AllocationConfig, allocate
+from dp_allocation.layout import LayoutConfig
 from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_hil.ros.conversions import joint_state_msg, stamp_ns, tau_from_wrench, wrench_msg
 from dp_hil.ros.diagnostics import OK, WARN
@@ -23,6 +24,12 @@ class AllocatorNode(DpNode[AllocatorSettings]):
         self.cleanup()
 
     def configure(self) -> None:
+        if isinstance(self.settings.config, LayoutConfig):
+            raise ValueError(
+                f"allocation method {self.settings.config.method!r} needs the thrusters' "
+                "feedback, which the graph does not carry yet: run it in process "
+                "(dp-hil simulate)"
+            )
         self._pub = self.publisher(THRUST_COMMAND)
         # only for an observer fed what was sent (observer_thrust 'allocated'; it checks its side)
         self._allocated_pub = (
@@ -41,6 +48,7 @@ class AllocatorNode(DpNode[AllocatorSettings]):
         if not self.active:
             return
         cfg = self.settings.config
+        assert isinstance(cfg, AllocationConfig)  # configure refused a layout
         try:
             result = allocate(cfg, tau_from_wrench(msg))
         except ValueError as exc:

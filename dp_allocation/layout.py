@@ -33,14 +33,17 @@ gives nothing and the others take its share.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import daqp
 import numpy as np
 from numpy.typing import ArrayLike
 
+from dp_allocation.allocation import Feasibility
 from dp_common.arrays import FloatArray
 from dp_common.thrusters import (
     Thruster,
@@ -57,6 +60,7 @@ WEDGE_MAX = 0.49 * math.pi  # half-width of the largest wedge (convex: below pi 
 EDGE = 1e-6  # rad kept from a forbidden sector's edge (the sector includes its edges)
 IDLE = 1e-9  # |f| below this fraction of T_max: the azimuth gives no thrust
 EQUALITY = 5  # DAQP's sense of an equality row
+PRIMAL_TOL = 1e-10  # DAQP: constraints held to this (its default 1e-6 N would show as noise)
 POWER_FIT = 5.0 / 4.5  # argmin_c int_0^M (t^1.5 - c t^2)^2 dt = (5 / 4.5) / sqrt(M)
 
 
@@ -173,6 +177,31 @@ def allocate_layout(
     return _solve(cfg, t, wish, now, dt)
 
 
+def allocate_from(cfg: LayoutConfig, tau: ArrayLike, actuators: Any, dt: float) -> LayoutAllocation:
+    """allocate_layout from the plant's actuators (dp_plant.thruster_dynamics.Actuators: thrust,
+    angle, failed), for one vessel ((3,) tau) or a batch ((N, 3), one solve per member)."""
+    t = np.asarray(tau, dtype=float)
+    if actuators is None:
+        raise ValueError("a thruster layout's allocation needs the thrusters' state (feedback)")
+    if t.ndim == 1:
+        now = ThrusterState(actuators.thrust, actuators.angle, ~np.asarray(actuators.failed))
+        return allocate_layout(cfg, t, now, dt)
+    failed = np.broadcast_to(np.asarray(actuators.failed, dtype=bool), actuators.thrust.shape)
+    rows = [
+        allocate_layout(
+            cfg, t[i], ThrusterState(actuators.thrust[i], actuators.angle[i], ~failed[i]), dt
+        )
+        for i in range(t.shape[0])
+    ]
+    return LayoutAllocation(
+        np.stack([r.thrust for r in rows]),
+        np.stack([r.angle for r in rows]),
+        np.stack([r.tau_achieved for r in rows]),
+        np.stack([r.slack for r in rows]),
+        np.array([r.saturated for r in rows]),  # type: ignore[arg-type]
+    )
+
+
 def _pseudo_inverse(cfg: LayoutConfig, tau: FloatArray, available: FloatArray) -> FloatArray:
     """f = W^-1 B_e^T (B_e W^-1 B_e^T)^+ tau over the available thrusters' columns."""
     mask = np.concatenate(
@@ -231,75 +260,230 @@ def _reachable(th: Thruster, now: float, turn: float) -> tuple[float, float]:
     return low, high
 
 
-def _solve(
-    cfg: LayoutConfig, tau: FloatArray, wish: FloatArray, now: ThrusterState, dt: float
-) -> LayoutAllocation:
+@dataclass(frozen=True)
+class _Region:
+    """Where one thruster's force may be: a fixed one's T in [lower, upper]; an azimuth's f in
+    the wedge (low, high) of its angle pushing with `sign` (None: anywhere in its circle), with
+    |f| <= limit."""
+
+    lower: float
+    upper: float
+    wedge: tuple[float, float, float] | None = None  # (low, high, sign)
+    limit: float = 0.0
+
+
+def _qp(
+    cfg: LayoutConfig, tau: FloatArray, regions: Sequence[_Region]
+) -> tuple[FloatArray, int] | None:
+    """min sum c |f|^2 + s^T Q s, B_e f + s = tau, each f in its region (DAQP); None: unsolved."""
     n_f = cfg.B_e.shape[1]
-    upper, lower = np.zeros(n_f + 3), np.zeros(n_f + 3)
-    upper[n_f:], lower[n_f:] = np.inf, -np.inf  # the slack
+    upper, lower = np.full(n_f + 3, np.inf), np.full(n_f + 3, -np.inf)
     rows: list[FloatArray] = [np.concatenate([cfg.B_e[j], np.eye(3)[j]]) for j in range(3)]
     row_up, row_low, sense = list(tau), list(tau), [EQUALITY] * 3
-    signs, windows = np.ones(len(cfg.thrusters)), []
-    for i, (th, s) in enumerate(zip(cfg.thrusters, cfg.slots, strict=True)):
-        a0 = float(now.angle[i])
-        if not now.available[i]:
-            upper[s], lower[s] = 0.0, 0.0
-            windows.append((a0, a0, a0))
+    for th, s, region in zip(cfg.thrusters, cfg.slots, regions, strict=True):
+        upper[s], lower[s] = region.upper, region.lower
+        if not th.rotates or region.limit == 0.0:
             continue
-        if not th.rotates:
-            step = th.rate_limit_N_s * dt
-            upper[s] = min(th.max_thrust_N, float(now.thrust[i]) + step)
-            lower[s] = max(-th.astern_N, float(now.thrust[i]) - step)
-            if lower[s][0] > upper[s][0]:  # delivered beyond a limit: the limit first
-                lower[s], upper[s] = -th.astern_N, th.max_thrust_N
-            windows.append((a0, a0, a0))
-            continue
-        fx, fy = wish[s]
-        target, sign = _pointing(th, a0, math.atan2(fy, fx)) if math.hypot(fx, fy) > (
-            IDLE * th.max_thrust_N) else (a0, 1.0)  # fmt: skip
-        signs[i] = sign
-        low, high = _window(th, a0, target, dt)
-        windows.append((low, high, min(max(target, low), high)))
-        limit = th.max_thrust_N if sign > 0 else th.astern_N
-        upper[s], lower[s] = limit, -limit
-        for row, bound in _wedge(low, high, sign, limit):
+        if region.wedge is None:
+            edges = _circle(region.limit)
+        else:
+            edges = _wedge(*region.wedge, region.limit)
+        for row, bound in edges:
             full = np.zeros(n_f + 3)
             full[s] = row
             rows.append(full)
             row_up.append(bound)
             row_low.append(-np.inf)
             sense.append(0)
-    h = np.diag(2.0 * np.concatenate([cfg.cost, cfg.slack]))
-    a = np.vstack(rows)
     x, _, flag, info = daqp.solve(
-        h,
+        np.diag(2.0 * np.concatenate([cfg.cost, cfg.slack])),
         np.zeros(n_f + 3),
-        a,
+        np.vstack(rows),
         np.concatenate([upper, row_up]),
         np.concatenate([lower, row_low]),
         np.concatenate([np.zeros(n_f + 3, dtype=np.int32), np.array(sense, dtype=np.int32)]),
+        primal_tol=PRIMAL_TOL,
     )
-    if flag < 1:  # not solved (never seen; the problem is always feasible): the baseline
-        return _from_wish(cfg, tau, wish, now)
-    thrust, angle = np.zeros(len(cfg.thrusters)), now.angle.astype(float).copy()
+    if flag < 1:
+        return None
+    return np.asarray(x, dtype=float), int(info.get("iterations", 0))
+
+
+def _solve(
+    cfg: LayoutConfig, tau: FloatArray, wish: FloatArray, now: ThrusterState, dt: float
+) -> LayoutAllocation:
+    regions: list[_Region] = []
+    windows: list[tuple[float, float, float]] = []
     for i, (th, s) in enumerate(zip(cfg.thrusters, cfg.slots, strict=True)):
+        a0 = float(now.angle[i])
+        windows.append((a0, a0, a0))
+        if not now.available[i]:
+            regions.append(_Region(0.0, 0.0))
+        elif not th.rotates:
+            step = th.rate_limit_N_s * dt
+            low = max(-th.astern_N, float(now.thrust[i]) - step)
+            high = min(th.max_thrust_N, float(now.thrust[i]) + step)
+            if low > high:  # delivered beyond a limit: the limit first
+                low, high = -th.astern_N, th.max_thrust_N
+            regions.append(_Region(low, high))
+        else:
+            fx, fy = wish[s]
+            wanted = math.hypot(fx, fy) > IDLE * th.max_thrust_N
+            target, sign = _pointing(th, a0, math.atan2(fy, fx)) if wanted else (a0, 1.0)
+            low, high = _window(th, a0, target, dt)
+            windows[i] = (low, high, min(max(target, low), high))
+            limit = th.max_thrust_N if sign > 0 else th.astern_N
+            regions.append(_Region(-limit, limit, (low, high, sign), limit))
+    solved = _qp(cfg, tau, regions)
+    if solved is None:  # not solved (never seen; the problem is always feasible): the baseline
+        return _from_wish(cfg, tau, wish, now)
+    x, iterations = solved
+    thrust, angle = np.zeros(len(cfg.thrusters)), now.angle.astype(float).copy()
+    for i, (th, s, region) in enumerate(zip(cfg.thrusters, cfg.slots, regions, strict=True)):
         if not th.rotates:
             thrust[i] = x[s][0]
             continue
         fx, fy = x[s]
         magnitude = math.hypot(fx, fy)
         low, high, idle_angle = windows[i]
+        sign = region.wedge[2] if region.wedge is not None else 1.0
         if magnitude > IDLE * th.max_thrust_N:
-            direction = math.atan2(fy, fx) + (math.pi if signs[i] < 0 else 0.0)
+            direction = math.atan2(fy, fx) + (math.pi if sign < 0 else 0.0)
             angle[i] = min(max(now.angle[i] + wrap(direction - now.angle[i]), low), high)
-            thrust[i] = signs[i] * magnitude
+            thrust[i] = sign * magnitude
         else:
             angle[i] = idle_angle
     achieved = thrust_matrix(cfg.thrusters, angle) @ thrust
     slack = tau - achieved
-    return LayoutAllocation(
-        thrust, angle, achieved, slack, _short(cfg, slack), int(info.get("iterations", 0))
+    return LayoutAllocation(thrust, angle, achieved, slack, _short(cfg, slack), iterations)
+
+
+MAX_COMBINATIONS = 4096  # of the azimuths' convex pieces a static balance tries
+
+
+def hold(cfg: LayoutConfig, tau: ArrayLike, available: ArrayLike | None = None) -> LayoutAllocation:
+    """The static balance: thrust and angle per thruster giving tau with the azimuths free to
+    point anywhere they may (their range, their sectors; no slew: a steady state), within every
+    limit. saturated: tau cannot be held. The best over the convex pieces of the azimuths'
+    allowed directions (a free azimuth: its whole circle)."""
+    t = np.asarray(tau, dtype=float)
+    if t.shape != (3,) or not np.all(np.isfinite(t)):
+        raise ValueError(f"tau must be 3 finite numbers, got {np.asarray(tau).tolist()}")
+    ok = (
+        np.ones(len(cfg.thrusters), dtype=bool)
+        if available is None
+        else np.asarray(available, bool)
     )
+    choices: list[list[_Region]] = []
+    for th, up in zip(cfg.thrusters, ok, strict=True):
+        if not up:
+            choices.append([_Region(0.0, 0.0)])
+        elif not th.rotates:
+            choices.append([_Region(-th.astern_N, th.max_thrust_N)])
+        else:
+            choices.append(_pieces(th))
+    count = math.prod(len(c) for c in choices)
+    if count > MAX_COMBINATIONS:
+        raise ValueError(
+            f"thrusters: {count} combinations of the azimuths' allowed sectors (> "
+            f"{MAX_COMBINATIONS}); fewer forbidden sectors or ranges"
+        )
+    best: tuple[float, FloatArray, tuple[_Region, ...]] | None = None
+    for regions in itertools.product(*choices):
+        solved = _qp(cfg, t, regions)
+        if solved is None:
+            continue
+        x = solved[0]
+        cost = float(np.sum(cfg.slack * x[-3:] ** 2) + np.sum(cfg.cost * x[:-3] ** 2))
+        if best is None or cost < best[0]:
+            best = (cost, x, regions)
+    assert best is not None  # zero thrust and all slack is always feasible
+    _, x, regions = best
+    thrust = np.zeros(len(cfg.thrusters))
+    angle = np.array([th.line for th in cfg.thrusters])
+    for i, (th, s, region) in enumerate(zip(cfg.thrusters, cfg.slots, regions, strict=True)):
+        if not th.rotates:
+            thrust[i] = x[s][0]
+            continue
+        fx, fy = x[s]
+        sign = region.wedge[2] if region.wedge is not None else 1.0
+        if math.hypot(fx, fy) > IDLE * th.max_thrust_N:
+            direction = math.atan2(fy, fx) + (math.pi if sign < 0 else 0.0)
+            angle[i] = _in_range(th, direction)
+            thrust[i] = sign * math.hypot(fx, fy)
+    achieved = thrust_matrix(cfg.thrusters, angle) @ thrust
+    slack = t - achieved
+    return LayoutAllocation(thrust, angle, achieved, slack, _short(cfg, slack))
+
+
+def layout_feasibility(cfg: LayoutConfig, tau_steady: ArrayLike) -> Feasibility:
+    """Can the layout hold tau_steady (e.g. -d) in a steady state (`hold`)? Each thruster's
+    load is its thrust over its limit that way (ahead or astern)."""
+    out = hold(cfg, tau_steady)
+    limit = np.array(
+        [
+            t.max_thrust_N if u >= 0 else t.astern_N
+            for t, u in zip(cfg.thrusters, out.thrust, strict=True)
+        ]
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        load = np.where(limit > 0.0, np.abs(out.thrust) / limit, 0.0)
+    return Feasibility(np.asarray(tau_steady, dtype=float), out.thrust, load, not out.saturated)
+
+
+def _in_range(th: Thruster, direction: float) -> float:
+    """direction as an angle the azimuth can have (its range's branch of the angle)."""
+    if th.angle_range is None:
+        return wrap(direction)
+    low, high = th.angle_range
+    for k in (-1, 0, 1):
+        a = wrap(direction) + 2.0 * math.pi * k
+        if low - 1e-9 <= a <= high + 1e-9:
+            return a
+    return min(max(wrap(direction), low), high)
+
+
+def _pieces(th: Thruster) -> list[_Region]:
+    """The convex pieces of an azimuth's allowed forces: its whole circle if it is free, else
+    wedges (< pi wide) of its allowed angles, pushing ahead, and astern if it can."""
+    if th.angle_range is None and not th.forbidden:
+        return [_Region(-th.max_thrust_N, th.max_thrust_N, None, th.max_thrust_N)]
+    low, high = th.angle_range if th.angle_range is not None else (-math.pi, math.pi)
+    arcs = [(low, high)]
+    for start, end in th.forbidden:  # each sector, at every turn of the angle, cut out
+        width = (end - start) % (2.0 * math.pi)
+        for k in (-1, 0, 1):
+            s0 = start + 2.0 * math.pi * k
+            arcs = [q for a, b in arcs for q in _cut(a, b, s0, s0 + width)]
+    regions = []
+    for a, b in arcs:
+        parts = max(1, math.ceil((b - a) / (2.0 * WEDGE_MAX)))
+        width = (b - a) / parts
+        for k in range(parts):
+            w = (a + k * width, a + (k + 1) * width)
+            regions.append(_Region(-th.max_thrust_N, th.max_thrust_N, (*w, 1.0), th.max_thrust_N))
+            if th.astern_N > 0.0:
+                regions.append(_Region(-th.astern_N, th.astern_N, (*w, -1.0), th.astern_N))
+    return regions
+
+
+def _cut(a: float, b: float, s0: float, s1: float) -> list[tuple[float, float]]:
+    """The arc [a, b] without [s0, s1] (and EDGE either side)."""
+    kept = [(a, min(b, s0 - EDGE)), (max(a, s1 + EDGE), b)]
+    return [(x, y) for x, y in kept if y > x]
+
+
+def _circle(limit: float) -> list[tuple[FloatArray, float]]:
+    """|f| <= limit as an inner polygon of 2 pi / POLYGON_STEP edges."""
+    pieces = round(2.0 * math.pi / POLYGON_STEP)
+    reach = limit * math.cos(math.pi / pieces)
+    return [
+        (
+            np.array([math.cos(k * 2.0 * math.pi / pieces), math.sin(k * 2.0 * math.pi / pieces)]),
+            reach,
+        )
+        for k in range(pieces)
+    ]
 
 
 def _window(th: Thruster, now: float, target: float, dt: float) -> tuple[float, float]:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from dp_allocation.allocation import METHODS, AllocationConfig
+from dp_allocation.layout import LAYOUT_METHODS, LayoutConfig
 from dp_common.params import (
     STRANGER_SPEC,
     WINDOW_SPEC,
@@ -28,16 +29,15 @@ from dp_common.validation import vector
 
 @dataclass(frozen=True)
 class AllocatorSettings(ChainInputs):
-    config: AllocationConfig
+    config: AllocationConfig | LayoutConfig  # the paper's B^-1 family, or any layout
     publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
 
 
 def build(v: Mapping[str, Any]) -> AllocatorSettings:
-    cfg = AllocationConfig(
-        thrusters_from(v),
-        str(v["allocation.method"]),
-        tuple(vector("allocation.weights", v["allocation.weights"], 3)),
-    )
+    method = str(v["allocation.method"])
+    weights = tuple(vector("allocation.weights", v["allocation.weights"], 3))
+    kind = LayoutConfig if method in LAYOUT_METHODS else AllocationConfig
+    cfg = kind(thrusters_from(v), method, weights)
     return AllocatorSettings(cfg, bool(v["publish_allocated"]), **chain_inputs(v))
 
 
@@ -50,15 +50,17 @@ ALLOCATOR = NodeContract(
         ParamSpec(
             "allocation.weights",
             flat(default_of(AllocationConfig, "weights")),
-            "qp priorities on X, Y, N (e.g. [1, 1, 10]: heading first)",
+            "qp / constrained priorities on X, Y, N (e.g. [1, 1, 10]: heading first)",
             read_only=False,
         ),
         ParamSpec(
             "allocation.method",
             default_of(AllocationConfig, "method"),
-            "clip (eq 22 per thruster), scale (keep direction) or qp (box least squares)",
+            "clip (eq 22 per thruster), scale (keep direction), qp (box least squares): fixed "
+            "thrusters; pinv (extended pseudo-inverse) or constrained (a QP every sample): any "
+            "layout, azimuths included",
             read_only=False,
-            choices=METHODS,
+            choices=(*METHODS, *LAYOUT_METHODS),
         ),
         ParamSpec(
             "publish_allocated",

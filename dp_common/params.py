@@ -21,10 +21,10 @@ from typing import Any, Generic, TypeVar
 import numpy as np
 
 from dp_common.choices import Executor, StrangerAction, values
-from dp_common.thrusters import CS2_THRUSTERS, Thruster
+from dp_common.thrusters import CS2_THRUSTERS, LEGACY_AXES, Thruster
 from dp_common.vessel import VesselModel
 
-CS2_AXES = ("surge", "surge", "sway")  # CyberShip II's thrusters as the parameter names them
+CS2_AXES = ("fixed", "fixed", "tunnel")  # CyberShip II's thrusters (angle_deg 0, 0, 90)
 
 ParamValue = bool | int | float | str | list[float] | list[str]
 T = TypeVar("T")
@@ -193,23 +193,76 @@ def vessel_model(v: Mapping[str, Any]) -> VesselModel:
     return VesselModel(np.asarray(v["vessel.M"], float), np.asarray(v["vessel.D"], float))
 
 
+# a thruster's astern limit as the parameter says "the same as ahead"
+AS_AHEAD = -1.0
+NO_SECTORS = "none"  # a thruster without forbidden sectors (rcl's YAML and '' do not mix well)
+# the thruster parameters beyond name, position, kind and limit, with their defaults per thruster
+_THRUSTER_EXTRAS: dict[str, tuple[float | str, str]] = {
+    "angle_deg": (0.0, "line of a fixed or tunnel thruster, start of an azimuth [deg from "
+                  "forward towards starboard]; a tunnel's default 90"),
+    "max_astern_N": (AS_AHEAD, "astern limit [N] (0: ahead only; -1: the same as ahead)"),
+    "time_constant_s": (0.0, "first-order response of the delivered thrust [s] (0: at once)"),
+    "rate_limit_N_s": (math.inf, "largest rate of change of the delivered thrust [N/s]"),
+    "slew_deg_s": (math.inf, "azimuth: slew rate [deg/s] (inf: turns at once)"),
+    "angle_min_deg": (-math.inf, "azimuth: smallest angle [deg] (-inf with max inf: free)"),
+    "angle_max_deg": (math.inf, "azimuth: largest angle [deg]"),
+    "forbidden_deg": (NO_SECTORS, "azimuth: forbidden sectors 'from..to' [deg], comma-"
+                      "separated (clockwise from `from`), or 'none'"),
+}  # fmt: skip
+
+
 def thruster_specs(limit_meaning: str) -> tuple[ParamSpec, ...]:
+    """One array per property, an entry per thruster (thrusters.names' order)."""
     return (
         ParamSpec("thrusters.names", [t.name for t in CS2_THRUSTERS], "thruster names, in order"),
         ParamSpec("thrusters.x", [t.x for t in CS2_THRUSTERS], "x of each thruster from CG [m]"),
         ParamSpec("thrusters.y", [t.y for t in CS2_THRUSTERS], "y (starboard) from CG [m]"),
-        ParamSpec("thrusters.axis", list(CS2_AXES), "surge or sway per thruster"),
+        ParamSpec(
+            "thrusters.axis",
+            list(CS2_AXES),
+            "kind per thruster: fixed, tunnel or azimuth (surge / sway: a fixed one at 0 deg / "
+            "a tunnel at 90 deg, CyberShip II's)",
+        ),
         ParamSpec(
             "thrusters.max_thrust_N",
             [t.max_thrust_N for t in CS2_THRUSTERS],
-            f"|T| limit [N]: {limit_meaning}",
+            f"ahead limit [N] (|T| when the same astern): {limit_meaning}",
+        ),
+        *(
+            ParamSpec(f"thrusters.{key}", _per_thruster(key, default), doc)
+            for key, (default, doc) in _THRUSTER_EXTRAS.items()
         ),
     )
 
 
+def _per_thruster(key: str, default: float | str) -> ParamValue:
+    """CyberShip II's value of a thruster property, one per thruster."""
+    if key == "angle_deg":
+        return [math.degrees(t.line) for t in CS2_THRUSTERS]
+    if isinstance(default, str):
+        return [default] * len(CS2_THRUSTERS)
+    return [float(default)] * len(CS2_THRUSTERS)
+
+
+def _sectors(text: str, where: str) -> tuple[tuple[float, float], ...]:
+    """'150..210, 300..320' [deg] -> ((from, to), ...) [rad]."""
+    sectors: list[tuple[float, float]] = []
+    if text.strip() == NO_SECTORS:
+        return ()
+    for part in (p.strip() for p in text.split(",") if p.strip()):
+        ends = part.split("..")
+        try:
+            low, high = (math.radians(float(e)) for e in ends)
+        except ValueError as exc:
+            raise ValueError(f"{where}: expected 'from..to' in degrees, got {part!r}") from exc
+        sectors.append((low, high))
+    return tuple(sectors)
+
+
 def thrusters_from(v: Mapping[str, Any]) -> tuple[Thruster, ...]:
     names = list(v["thrusters.names"])
-    arrays = {k: list(v[f"thrusters.{k}"]) for k in ("x", "y", "axis", "max_thrust_N")}
+    keys = ("x", "y", "axis", "max_thrust_N", *_THRUSTER_EXTRAS)
+    arrays = {k: list(v[f"thrusters.{k}"]) for k in keys}
     for key, entries in arrays.items():
         if len(entries) != len(names):
             raise ValueError(
@@ -217,10 +270,43 @@ def thrusters_from(v: Mapping[str, Any]) -> tuple[Thruster, ...]:
                 f"got {len(entries)}"
             )
     return tuple(
-        Thruster(str(n), float(x), float(y), str(a), float(m))
-        for n, x, y, a, m in zip(
-            names, arrays["x"], arrays["y"], arrays["axis"], arrays["max_thrust_N"], strict=True
+        _thruster(str(name), {k: arrays[k][i] for k in keys}) for i, name in enumerate(names)
+    )
+
+
+def _thruster(name: str, e: Mapping[str, Any]) -> Thruster:
+    kind = str(e["axis"])
+    rotates = kind == "azimuth"
+    if kind in LEGACY_AXES and not math.isclose(
+        math.radians(float(e["angle_deg"])), LEGACY_AXES[kind][1], abs_tol=1e-12
+    ):
+        raise ValueError(
+            f"thruster {name!r}: {kind} is a thruster at {math.degrees(LEGACY_AXES[kind][1]):g} "
+            f"deg, not {e['angle_deg']!r} (thrusters.angle_deg): say fixed or tunnel"
         )
+    low, high = float(e["angle_min_deg"]), float(e["angle_max_deg"])
+    if math.isinf(low) != math.isinf(high):
+        raise ValueError(
+            f"thruster {name!r}: thrusters.angle_min_deg and angle_max_deg are both finite "
+            f"(a range) or both infinite (free), got {low!r}, {high!r}"
+        )
+    angle_range = None if low == -math.inf and high == math.inf else (
+        math.radians(low), math.radians(high))  # fmt: skip
+    astern = float(e["max_astern_N"])
+    slew = float(e["slew_deg_s"])
+    return Thruster(
+        name,
+        float(e["x"]),
+        float(e["y"]),
+        kind,
+        float(e["max_thrust_N"]),
+        math.radians(float(e["angle_deg"])) if kind not in ("surge", "sway") else None,
+        None if astern == AS_AHEAD else astern,
+        angle_range,
+        math.radians(slew) if rotates or slew != math.inf else math.inf,
+        _sectors(str(e["forbidden_deg"]), f"thrusters.forbidden_deg ({name})"),
+        float(e["time_constant_s"]),
+        float(e["rate_limit_N_s"]),
     )
 
 
@@ -274,6 +360,7 @@ def chain_inputs(v: Mapping[str, Any]) -> dict[str, Any]:
         "input_stamp_window_s": float(v["input_stamp_window_s"]),
         "stranger_action": StrangerAction(v["stranger_action"]),
     }
+
 
 # A control-side node restarts its adaptive and estimator states after a gap in its inputs.
 GAP_SPEC = ParamSpec(

@@ -39,10 +39,13 @@ from typing import Any
 import yaml
 
 from dp_allocation.allocation import AllocationConfig, Feasibility, feasibility
+from dp_allocation.layout import LayoutConfig, layout_feasibility
 from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_common.arrays import FloatArray
-from dp_common.params import NodeContract
+from dp_common.params import AS_AHEAD, NO_SECTORS, NodeContract
+from dp_common.thrusters import DEFAULT_ANGLE, LEGACY_AXES, Kind, symmetric
 from dp_control.params import CONTROLLER, ControllerSettings
+from dp_hil.scenario.vessels import THRUSTER_KEYS, library, load_vessel
 from dp_observer.params import OBSERVER, ObserverSettings
 from dp_plant.params import PLANT, PlantSettings, period_ns
 
@@ -87,7 +90,6 @@ _TOP_LEVEL = (
     *PREFIX_SECTIONS,
     *CONTRACTS,
 )
-_THRUSTER_KEYS = ("name", "x", "y", "axis", "max_thrust_N")
 
 
 class _Params:
@@ -117,23 +119,72 @@ def _section(data: Mapping[str, Any], key: str, allowed: tuple[str, ...]) -> Map
 
 
 def _thruster_arrays(items: Any, where: str) -> dict[str, list[Any]]:
+    """Thruster items (a vessel file's keys, or CyberShip II's {name, x, y, axis}) as the
+    nodes' per-thruster parameter arrays."""
     if not isinstance(items, list) or not items:
-        raise ValueError(f"{where}: expected a non-empty list of {{name, x, y, axis}}")
-    rows = []
-    for i, item in enumerate(items):
-        if not isinstance(item, Mapping):
-            raise ValueError(f"{where}[{i}]: expected a mapping, got {item!r}")
-        unknown = set(item) - set(_THRUSTER_KEYS)
-        if unknown:
-            raise ValueError(f"{where}[{i}]: unknown keys {sorted(unknown)}")
-        missing = {"name", "x", "y", "axis"} - set(item)
-        if missing:
-            raise ValueError(f"{where}[{i}]: missing keys {sorted(missing)}")
-        rows.append({**item, "max_thrust_N": item.get("max_thrust_N", math.inf)})
+        raise ValueError(f"{where}: expected a non-empty list of {{name, type, x, y, ...}}")
+    rows = [_thruster_row(item, f"{where}[{i}]") for i, item in enumerate(items)]
+    return {f"thrusters.{k}": [r[k] for r in rows] for k in rows[0]}
+
+
+def _thruster_row(item: Any, where: str) -> dict[str, Any]:
+    if not isinstance(item, Mapping):
+        raise ValueError(f"{where}: expected a mapping, got {item!r}")
+    unknown = set(item) - {*THRUSTER_KEYS, "axis"}
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {sorted(unknown)}")
+    kinds = [k for k in ("type", "axis") if k in item]
+    missing = {"name", "x", "y"} - set(item)
+    if missing or len(kinds) != 1:
+        need = sorted(missing) if missing else ["type (or axis: surge / sway)"]
+        raise ValueError(f"{where}: missing keys {need}" if missing or not kinds else (
+            f"{where}: give type or axis, not both"))  # fmt: skip
+    kind = str(item[kinds[0]])
+    legacy = LEGACY_AXES.get(kind)  # surge / sway: a fixed thruster at 0, a tunnel at 90 deg
+    if legacy is not None:
+        kind = str(legacy[0])
+    line = DEFAULT_ANGLE[Kind(kind)] if kind in set(Kind) else 0.0
+    low, high = item.get("angle_range_deg", [-math.inf, math.inf])
+    sectors = item.get("forbidden_deg", [])
+    if not isinstance(sectors, list):
+        raise ValueError(f"{where}.forbidden_deg: expected a list of [from, to], got {sectors!r}")
     return {
-        f"thrusters.{k}s" if k == "name" else f"thrusters.{k}": [r[k] for r in rows]
-        for k in _THRUSTER_KEYS
+        "names": item["name"],
+        "x": item["x"],
+        "y": item["y"],
+        "axis": kind,
+        "max_thrust_N": item.get("max_thrust_N", math.inf),
+        "angle_deg": item.get("angle_deg", math.degrees(line)),
+        "max_astern_N": item.get("max_astern_N", AS_AHEAD),
+        "time_constant_s": item.get("time_constant_s", 0.0),
+        "rate_limit_N_s": item.get("rate_limit_N_s", math.inf),
+        "slew_deg_s": item.get("slew_deg_s", math.inf),
+        "angle_min_deg": low,
+        "angle_max_deg": high,
+        "forbidden_deg": ", ".join(f"{a:g}..{b:g}" for a, b in sectors) or NO_SECTORS,
     }
+
+
+def _vessel_data(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """`vessel: NAME_OR_FILE` (the library, dp_hil/scenario/vessels.py) expanded into the
+    vessel's M, D, thrusters, its wind and wave-drift coefficients and its scale; the
+    scenario's own keys win. `model: NAME_OR_FILE` likewise for M, D and thrusters."""
+    out = dict(data)
+    for key in ("vessel", "model"):
+        named = data.get(key)
+        if not isinstance(named, str | Path):
+            continue
+        spec = load_vessel(named)
+        raw = yaml.safe_load(spec.path.read_text())
+        out[key] = {"M": raw["M"], "D": raw["D"], "thrusters": raw["thrusters"]}
+        if key == "vessel":
+            extra = {
+                "environment": {"scale": spec.scale},
+                "wind": dict(spec.wind),
+                "waves": dict(spec.waves),
+            }
+            out = merged(extra, out)
+    return out
 
 
 def _pose(section: Mapping[str, Any], where: str, default: list[float]) -> list[float]:
@@ -186,6 +237,7 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     for key in data:
         if key not in _TOP_LEVEL:
             raise ValueError(f"{key}: unknown key; allowed: {sorted(set(_TOP_LEVEL))}")
+    data = _vessel_data(data)
     p = _Params()
     _timing(data, p)
     _sensors(data.get("sensors", "ideal"), p)
@@ -367,13 +419,25 @@ class Scenario:
     def observer_thrust(self) -> str:
         return self.observer.thrust_source
 
-    def feasibility(self) -> list[tuple[str, AllocationConfig, Feasibility]]:
+    def feasibility(self) -> list[tuple[str, AllocationConfig | LayoutConfig, Feasibility]]:
         """Can the thrusters hold the steady disturbance, B u = -d, within the allocator's
-        limits and within the physical ones the plant enforces (they may differ)?"""
-        physical = AllocationConfig(self.plant.config.thrusters)
+        limits and within the physical ones the plant enforces (they may differ)? A layout with
+        azimuths or other limits astern: its static balance (dp_allocation.layout.hold)."""
+        thrusters = self.plant.config.thrusters
+        physical: AllocationConfig | LayoutConfig = (
+            AllocationConfig(thrusters)
+            if symmetric(thrusters) and not any(t.rotates for t in thrusters)
+            else LayoutConfig(thrusters)
+        )
         steady = self.plant.config.environment.steady(self.plant.config.model.D)
+
+        def check(cfg: AllocationConfig | LayoutConfig) -> Feasibility:
+            if isinstance(cfg, LayoutConfig):
+                return layout_feasibility(cfg, -steady)
+            return feasibility(cfg, -steady)
+
         return [
-            (label, cfg, feasibility(cfg, -steady))
+            (label, cfg, check(cfg))
             for label, cfg in (
                 ("allocation limits", self.allocator.config),
                 ("physical limits", physical),
@@ -508,6 +572,10 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario YAML file; a bad file is a ValueError naming the file and the key."""
     p = Path(path)
     data = read_scenario_data(p)
+    for key in ("vessel", "model"):  # a vessel file next to the scenario
+        named = data.get(key)
+        if isinstance(named, str) and named not in library() and not Path(named).is_absolute():
+            data = {**data, key: str(p.parent / named)}
     try:
         return scenario_from_dict(data, name=p.stem)
     except ValueError as exc:

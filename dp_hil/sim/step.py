@@ -8,6 +8,7 @@ Per sample k, in the order the node graph does it:
              d_hat_k from nu_hat_k and the thrust over [t_k-1, t_k] (eq 7-8 / 24, `driver.track`)
   controller tau_k = controller_step(eta_hat_k, nu_hat_k, d_hat_k, eta_d) (eq 12-15, 27)
   allocator  u_k = allocate(tau_k)                                (B^-1, limits)
+             (any layout: thrust and angle per thruster from where they are, the feedback)
   plant      u_applied = sat(u_k), tau_applied = B u_applied       (eq 22, 4), integrate to k+1
 The observer's thrust input is the applied B tau_p (eq 24), the allocated B u, or the commanded
 tau_k (eq 8), by `observer_thrust`.
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from dp_allocation.allocation import allocate
+from dp_allocation.layout import LayoutConfig, allocate_from
 from dp_common.arrays import FloatArray
 from dp_common.frames import mv
 from dp_control.controller import ControllerOutput, ControllerState, controller_step
@@ -85,15 +87,21 @@ def act(
     out, s.ctl = controller_step(
         loop.controller, s.ctl, t, sample.eta_hat, sample.nu_hat, sample.d_hat, loop.eta_d
     )
-    u = allocate(loop.allocator, out.tau).u
-    step = plant_step(loop.plant, s.plant, u, t, loop.dt)
+    if isinstance(loop.allocator, LayoutConfig):  # any layout: from the thrusters' feedback
+        command = allocate_from(loop.allocator, out.tau, s.plant.actuators, loop.dt)
+        u, allocated = command.thrust, command.tau_achieved
+        step = plant_step(loop.plant, s.plant, u, t, loop.dt, angles=command.angle)
+    else:
+        u = allocate(loop.allocator, out.tau).u
+        allocated = None
+        step = plant_step(loop.plant, s.plant, u, t, loop.dt)
     reason = implausible(loop.plausible, loop.eta0, step)
     if reason:  # as the plant node: the run fails, it has no result
         raise ImplausibleRun(f"the vessel left any plausible state at t = {t:.3f} s: {reason}")
     if loop.observer_thrust == "applied":
         s.thrust = step.tau_applied
     elif loop.observer_thrust == "allocated":
-        s.thrust = mv(loop.allocator.B, u)
+        s.thrust = mv(loop.allocator.B, u) if allocated is None else allocated
     else:
         s.thrust = out.tau
     s.plant = step.state

@@ -31,6 +31,26 @@ PAPER = ROOT / "config" / "scenarios" / "paper.yaml"
 BASE: dict[str, Any] = {"plant": {"duration_s": 1.0}}
 
 
+# CyberShip II's bow thruster as an azimuth (with limits: the constrained allocation needs them)
+AZIMUTH = {
+    "thrusters.axis": ["fixed", "fixed", "azimuth"],
+    "thrusters.max_thrust_N": [4.0, 4.0, 2.0],
+}
+RANGED = {  # the bow azimuth within +/- 120 deg (a range is both ends or none)
+    **AZIMUTH,
+    "thrusters.angle_min_deg": [-math.inf, -math.inf, -120.0],
+    "thrusters.angle_max_deg": [math.inf, math.inf, 120.0],
+}
+# thruster parameters whose alternative the generic rule cannot make up: (value, context)
+THRUSTER_CASES: dict[str, tuple[Any, dict[str, Any]]] = {
+    "thrusters.max_astern_N": ([1.0, 1.0, 0.5], {"thrusters.max_thrust_N": [4.0, 4.0, 2.0]}),
+    "thrusters.slew_deg_s": ([math.inf, math.inf, 90.0], AZIMUTH),
+    "thrusters.angle_min_deg": ([-math.inf, -math.inf, -100.0], RANGED),
+    "thrusters.angle_max_deg": ([math.inf, math.inf, 100.0], RANGED),
+    "thrusters.forbidden_deg": (["none", "none", "150..210"], AZIMUTH),
+}
+
+
 def _alternative(spec: ParamSpec) -> Any:
     """A valid value other than the default, derived from the default's type."""
     d = spec.default
@@ -69,8 +89,13 @@ def _case(node: str, spec: ParamSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         extra["law"] = section  # a law's parameters only count when it is the law
     if spec.name == "sensors.velocity":
         extra["sensors.ideal"] = False  # ideal sensors always measure the velocity
-    base = {**BASE, node: {**BASE.get(node, {}), **extra}}
     value = 2.0 if spec.name == "duration_s" else _alternative(spec)
+    if spec.name in THRUSTER_CASES:  # a value only an azimuth (or a real propeller) takes
+        value, context = THRUSTER_CASES[spec.name]
+        extra.update(context)
+        if context and node == "allocator":
+            extra["allocation.method"] = "constrained"
+    base = {**BASE, node: {**BASE.get(node, {}), **extra}}
     changed = {**base, node: {**base[node], spec.name: value}}
     if spec.name == "rate_hz":  # one rate: the plant's, the estimator's, the gains' check
         changed = {
@@ -176,7 +201,7 @@ def test_observer_none_disables_the_observer_node() -> None:
         (
             ALLOCATOR,
             {"allocation.method": "pseudo"},
-            r"allocation.method must be one of \[.clip., .scale., .qp.\]",
+            r"allocation.method must be one of \[.clip., .scale., .qp., .pinv., .constrained.\]",
         ),
         (CONTROLLER, {"gains.K3": [1.0]}, "controller: unknown parameter 'gains.K3'"),
         (CONTROLLER, {"fuzzy.enabled": "false"}, "fuzzy.enabled: expected true or false"),

@@ -1,0 +1,35 @@
+"""Vessels of the library through the in-process loop: a layout with azimuths holds station
+within every thruster limit, and the ensemble runs it member by member like single runs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dp_hil.scenario.scenario import load_scenario
+from dp_hil.sim.closed_loop import simulate
+from dp_hil.sim.ensemble import simulate_ensemble
+from test.paths import SCENARIOS
+
+
+def test_csad_holds_station_with_six_azimuths_within_their_limits() -> None:
+    scn = load_scenario(SCENARIOS / "csad_calm.yaml").with_timing(duration_s=60.0)
+    tr = simulate(scn)
+    error = np.linalg.norm(tr.eta[:, :2] - scn.eta_d[:2], axis=1)
+    assert error[0] > 0.5 and error[-1] < 0.03  # from 0.58 m to within 3 cm in 60 s
+    assert np.max(np.abs(tr.u_applied)) <= 1.5 + 1e-12  # each azimuth's 1.5 N
+    rates = np.abs(np.diff(tr.u_applied, axis=0)) * 50.0
+    limits = np.array([t.rate_limit_N_s for t in scn.plant.config.thrusters])
+    assert np.all(rates <= limits * (1 + 1e-9))  # the propellers' spin-up (rate limit)
+    np.testing.assert_allclose(tr.d_hat[-1], [0.5, 0.3, 0.05], atol=1e-4)
+
+
+def test_an_ensemble_of_csad_runs_is_each_run_alone() -> None:
+    base = load_scenario(SCENARIOS / "csad_calm.yaml").with_timing(duration_s=4.0)
+    members = [
+        base.with_params({"plant": {"initial.eta": [0.2 * i, -0.3, 0.05]}}) for i in range(3)
+    ]
+    for single, member in zip(map(simulate, members), simulate_ensemble(members), strict=True):
+        np.testing.assert_allclose(member.eta, single.eta, atol=1e-10)
+        # the QP's answer moves with its input's last bits where the active set changes:
+        # at most micronewtons against 1.5 N (noted in the issue's closing note)
+        np.testing.assert_allclose(member.u_applied, single.u_applied, atol=1e-5)
