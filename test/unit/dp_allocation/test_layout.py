@@ -8,7 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from dp_allocation.layout import LayoutConfig, ThrusterState, allocate_layout
+from dp_allocation.layout import (
+    LayoutConfig,
+    ThrusterState,
+    allocate_layout,
+    hold,
+    layout_feasibility,
+)
 from dp_common.thrusters import CS2_THRUSTERS, Thruster, thrust_matrix
 
 DT = 0.02
@@ -157,3 +163,31 @@ def test_a_layout_the_allocation_cannot_use_is_refused(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         LayoutConfig(layout, method)
+
+
+def test_the_static_balance_of_six_free_azimuths_is_their_sum_in_any_direction() -> None:
+    """Free azimuths point anywhere: 6 x 1.5 N in surge, the polygon giving up cos(pi/32)."""
+    cfg = LayoutConfig(SIX, "constrained")
+    edge = 9.0 * math.cos(math.pi / 32)  # 8.957 N: the inner polygon's edge at 0 deg
+    inside = hold(cfg, [edge - 0.01, 0.0, 0.0])
+    assert not inside.saturated
+    np.testing.assert_allclose(inside.tau_achieved, [edge - 0.01, 0.0, 0.0], atol=1e-6)
+    assert hold(cfg, [edge + 0.05, 0.0, 0.0]).saturated
+    sideways = hold(cfg, [0.0, 8.0, 0.0])
+    assert not sideways.saturated and np.all(np.abs(sideways.thrust) <= 1.5 + 1e-9)
+
+
+def test_the_static_balance_keeps_ranged_azimuths_in_their_range() -> None:
+    cfg = LayoutConfig(OSV, "constrained")
+    out = hold(cfg, [-300e3, 400e3, 2e6])
+    assert not out.saturated
+    for t, a in zip(OSV, out.angle, strict=True):
+        assert t.allowed(float(a)) or not t.rotates
+    assert np.all(np.abs(out.thrust) <= np.array([t.max_thrust_N for t in OSV]) + 1e-6)
+
+
+def test_a_layout_that_cannot_hold_the_sea_is_infeasible_and_names_the_load() -> None:
+    cfg = LayoutConfig(SIX, "constrained")
+    f = layout_feasibility(cfg, [0.0, 12.0, 0.0])
+    assert not f.feasible and np.max(f.load) == pytest.approx(1.0, abs=0.01)
+    assert "INFEASIBLE" in f.describe(cfg.thruster_names)
