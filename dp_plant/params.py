@@ -7,7 +7,7 @@ state and the HIL timing. Defaults come from the core's config dataclasses.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -83,6 +83,7 @@ class PlantSettings(ChainInputs):
     command_timeout_periods: int = 3  # realtime: periods without a valid command -> safe action
     command_timeout_action: TimeoutAction = TimeoutAction.ZERO  # zero thrust, or hold the last
     inject_sensor_fault: SensorFault = SensorFault.NONE  # fault injection on sensors/pose
+    failed: FloatArray | None = None  # failed_thrusters as a mask (None: every one works)
     wait_for_recorder: bool = False  # activation waits for a recorder on every plant topic
     plausible: Plausible = field(default_factory=Plausible)  # beyond it: a failed run
 
@@ -111,6 +112,37 @@ def sensor_config(v: Mapping[str, Any]) -> SensorConfig:
     )
 
 
+NO_FAILURES = "none"
+
+
+def failure_schedule(entries: Sequence[str]) -> tuple[tuple[float, tuple[str, ...]], ...]:
+    """'AT_S:NAME[+NAME...]' entries -> ((at, names), ...) in time order."""
+    out = []
+    for entry in entries:
+        if entry.strip() == NO_FAILURES:
+            continue
+        at, sep, names = entry.partition(":")
+        try:
+            when = float(at)
+        except ValueError:
+            when = math.nan
+        lost = tuple(n.strip() for n in names.split("+") if n.strip())
+        if not sep or not lost or not math.isfinite(when):
+            raise ValueError(f"failures: expected 'AT_S:NAME[+NAME...]', got {entry!r}")
+        out.append((when, lost))
+    return tuple(sorted(out))
+
+
+def failed_mask(names: Sequence[str], thrusters: Sequence[str]) -> FloatArray | None:
+    """failed_thrusters' value as a mask over the thrusters (None: every one works); an
+    unknown name is an error naming the thrusters there are."""
+    lost = {n for n in names if n != NO_FAILURES}
+    unknown = sorted(lost - set(thrusters))
+    if unknown:
+        raise ValueError(f"failed_thrusters: {unknown} are not thrusters of {list(thrusters)}")
+    return np.array([t in lost for t in thrusters]) if lost else None
+
+
 def build(v: Mapping[str, Any]) -> PlantSettings:
     model = vessel_model(v)
     d = plausible_load("disturbance.d", vector("disturbance.d", v["disturbance.d"], 3), model)
@@ -128,6 +160,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
                 froude=Froude(v["environment.scale"]),
             ),
             substeps=int(v["substeps"]),
+            failures=failure_schedule(v["failures"]),
         ),
         mode=Mode(v["mode"]),
         rate_hz=positive("rate_hz", v["rate_hz"]),
@@ -140,6 +173,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         command_timeout_periods=int(v["command_timeout_periods"]),
         command_timeout_action=TimeoutAction(v["command_timeout_action"]),
         inject_sensor_fault=SensorFault(v["inject_sensor_fault"]),
+        failed=failed_mask(v["failed_thrusters"], [str(n) for n in v["thrusters.names"]]),
         wait_for_recorder=bool(v["wait_for_recorder"]),
         **chain_inputs(v),
         plausible=Plausible(**{k: float(v[f"plausible.{k}"]) for k in _PLAUSIBLE}),
@@ -315,6 +349,21 @@ PLANT = NodeContract(
             choices=TIMEOUT_ACTIONS,
         ),
         STRANGER_SPEC,
+        ParamSpec(
+            "failures",
+            [NO_FAILURES],
+            "timed thruster failures 'AT_S:NAME[+NAME...]' (a group: the thrusters one fault "
+            "takes out), e.g. ['20:bow', '35.5:t1+t2']; 'none': none",
+        ),
+        ParamSpec(
+            "failed_thrusters",
+            [NO_FAILURES],
+            "thrusters lost now (HIL rehearsal), settable while running: `ros2 param set "
+            '/cs2/plant failed_thrusters "[bow]"`; the plant stops them, its feedback says '
+            "so; 'none' (or []): every thruster works",
+            read_only=False,
+            runtime_only=True,
+        ),
         ParamSpec(
             "inject_sensor_fault",
             "none",

@@ -7,6 +7,7 @@ This is what a real vessel replaces in a HIL rig: thruster command in, measured 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -42,6 +43,7 @@ class PlantConfig:
     thrusters: tuple[Thruster, ...] = CS2_THRUSTERS
     environment: Environment = field(default_factory=Weather)
     substeps: int = 4
+    failures: tuple[tuple[float, tuple[str, ...]], ...] = ()  # (at t [s], thrusters lost then)
     B: FloatArray = field(init=False, repr=False)
     limits: FloatArray = field(init=False, repr=False)
     actuators: ThrusterModel | None = field(init=False, repr=False)  # None: eq 22 at once
@@ -58,6 +60,20 @@ class PlantConfig:
         object.__setattr__(self, "limits", thrust_limits(self.thrusters))
         model = ThrusterModel.of(self.thrusters) if dynamic(self.thrusters) else None
         object.__setattr__(self, "actuators", model)
+        for at, lost in self.failures:
+            unknown = sorted(set(lost) - set(names))
+            if unknown or not lost or not (math.isfinite(at) and at >= 0.0):
+                raise ValueError(
+                    f"failures: {at!r}: {list(lost)} must name thrusters of {names} at a time "
+                    f">= 0 s" + (f" (unknown: {unknown})" if unknown else "")
+                )
+
+    def failed_at(self, t: float) -> FloatArray | None:
+        """Which thrusters have failed by time t (the scheduled failures); None: none."""
+        lost = {name for at, names in self.failures if at <= t + 1e-9 for name in names}
+        if not lost:
+            return None
+        return np.array([name in lost for name in self.thruster_names])
 
     @property
     def thruster_names(self) -> tuple[str, ...]:
@@ -119,8 +135,8 @@ def plant_step(
     """Apply the zero-order-held thruster command over [t, t + dt] and integrate eq (1)-(2).
 
     One vessel (u (n,), state vectors (3,)) or a batch of them (u (N, n), states (N, 3)).
-    With thruster dynamics: angles, the azimuths' commanded angles (None: where they are);
-    failed, the thrusters lost (None: as before)."""
+    With thruster dynamics: angles, the azimuths' commanded angles (None: where they are).
+    failed: thrusters lost now (a running plant's failed_thrusters), besides cfg.failures."""
     u = np.asarray(u_command, dtype=float)
     if u.shape[-1:] != cfg.limits.shape[-1:] or u.ndim > 2:
         raise ValueError(
@@ -131,7 +147,10 @@ def plant_step(
         raise ValueError(f"thruster command must be finite, got {u.tolist()}")
     sea, env = cfg.environment.step(state.environment, t, dt, state.eta, state.nu)
     actuators = state.actuators
+    broken = _lost(cfg, t, failed)
     if cfg.actuators is None or actuators is None:  # eq 22 and B at once (the paper's)
+        if broken is not None:  # a failed thruster gives nothing
+            u = np.where(broken, 0.0, u)
         u_applied = saturate(u, cfg.limits)
         tau_applied = mv(cfg.B, u_applied)
         eta, nu = rk4_step(
@@ -139,10 +158,10 @@ def plant_step(
         )
     else:
         aim = actuators.angle if angles is None else np.asarray(angles, dtype=float)
-        broken = actuators.failed if failed is None else np.asarray(failed, dtype=bool)
+        lost = np.zeros(len(cfg.thrusters), dtype=bool) if broken is None else broken
         h, eta, nu, forces = dt / cfg.substeps, state.eta, state.nu, []
         for _ in range(cfg.substeps):
-            actuators = settle(cfg.actuators, actuators, u, aim, broken, h)
+            actuators = settle(cfg.actuators, actuators, u, aim, lost, h)
             forces.append(generalized_force(cfg.thrusters, actuators))
             eta, nu = rk4_step(eta, nu, forces[-1], sea.force, cfg.model, h, 1, sea.current)
         u_applied, tau_applied = actuators.thrust, np.mean(forces, axis=0)
@@ -163,6 +182,16 @@ def plant_step(
         d,
         parts_vector(parts),
     )
+
+
+def _lost(cfg: PlantConfig, t: float, failed: ArrayLike | None) -> FloatArray | None:
+    """The thrusters out over [t, t + dt]: the scheduled failures and `failed` (a running
+    plant's failed_thrusters), None when every thruster works."""
+    scheduled = cfg.failed_at(t)
+    if failed is None:
+        return scheduled
+    given = np.asarray(failed, dtype=bool)
+    return given if scheduled is None else np.asarray(given | scheduled)
 
 
 def true_pose(state: PlantState) -> FloatArray:

@@ -407,7 +407,9 @@ class PlantNode(DpNode[PlantSettings]):
         on_schedule (realtime, not catching up): the stamps follow the wall clock if it has
         stepped away from the schedule."""
         stamp = self._sample_stamp
-        step = plant_step(self._cfg, self._state, u, self._k * self._dt, self._dt)
+        step = plant_step(
+            self._cfg, self._state, u, self._k * self._dt, self._dt, failed=self.settings.failed
+        )
         reason = implausible(self.settings.plausible, self.settings.eta0, step)
         if reason:
             self._stop_implausible(reason, stamp)
@@ -478,6 +480,9 @@ class PlantNode(DpNode[PlantSettings]):
 
     def on_settings(self, settings: PlantSettings) -> None:
         self._cfg = settings.config  # only the disturbance is tunable
+        if settings.failed is not None:
+            names = [n for n, f in zip(self._cfg.thruster_names, settings.failed, strict=True) if f]
+            self.log.warning(f"failed_thrusters: {', '.join(names)} stopped (zero thrust)")
 
     # --- reporting ----------------------------------------------------------------------
     def _summary(self) -> str:

@@ -87,6 +87,7 @@ _TOP_LEVEL = (
     "observer_thrust",
     "control_law",
     "sensors",
+    "failures",
     *PREFIX_SECTIONS,
     *CONTRACTS,
 )
@@ -244,6 +245,7 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     _vessel_and_model(data, p)
     _initial_and_setpoint(data, p)
     _choices(data, p)
+    _failures(data.get("failures"), p)
     _prefix_sections(data, p)
     _node_sections(data, p)
     return p.values
@@ -337,6 +339,27 @@ def _choices(data: Mapping[str, Any], p: _Params) -> None:
         )
     if "control_law" in data:
         p.put("controller", "law", data["control_law"], "control_law")
+
+
+def _failures(items: Any, p: _Params) -> None:
+    """`failures: [{at_s: 20, thrusters: [bow]}, ...]`: thrusters lost during the run (a group
+    of several: what one fault takes out)."""
+    if items is None:
+        return
+    if not isinstance(items, list):
+        raise ValueError(f"failures: expected a list of {{at_s, thrusters}}, got {items!r}")
+    entries = []
+    for i, item in enumerate(items):
+        where = f"failures[{i}]"
+        if not isinstance(item, Mapping) or set(item) != {"at_s", "thrusters"}:
+            raise ValueError(f"{where}: expected {{at_s, thrusters: [NAME, ...]}}, got {item!r}")
+        at, names = item["at_s"], item["thrusters"]
+        if isinstance(at, bool) or not isinstance(at, int | float):
+            raise ValueError(f"{where}.at_s: expected a number, got {at!r}")
+        if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+            raise ValueError(f"{where}.thrusters: expected a list of thruster names, got {names!r}")
+        entries.append(f"{float(at)!r}:{'+'.join(names)}")
+    p.put("plant", "failures", entries or ["none"], "failures")
 
 
 def _prefix_sections(data: Mapping[str, Any], p: _Params) -> None:

@@ -4,8 +4,9 @@ within every thruster limit, and the ensemble runs it member by member like sing
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from dp_hil.scenario.scenario import load_scenario
+from dp_hil.scenario.scenario import load_scenario, merged, read_scenario_data, scenario_from_dict
 from dp_hil.sim.closed_loop import simulate
 from dp_hil.sim.ensemble import simulate_ensemble
 from test.paths import SCENARIOS
@@ -33,3 +34,20 @@ def test_an_ensemble_of_csad_runs_is_each_run_alone() -> None:
         # the QP's answer moves with its input's last bits where the active set changes:
         # at most micronewtons against 1.5 N (noted in the closing note)
         np.testing.assert_allclose(member.u_applied, single.u_applied, atol=1e-5)
+
+
+def test_a_thruster_lost_during_the_run_is_stopped_and_the_others_take_its_share() -> None:
+    data = read_scenario_data(SCENARIOS / "csad_calm.yaml")
+    data = merged(data, {"duration_s": 40.0, "initial": {"x": 0.0, "y": 0.0, "psi_deg": 0.0}})
+    scn = scenario_from_dict({**data, "failures": [{"at_s": 20.0, "thrusters": ["t4"]}]})
+    tr = simulate(scn)
+    lost = int(20.0 * 50)  # the period starting at 20 s is the first without t4
+    assert np.all(tr.u_applied[lost:, 3] == 0.0) and np.any(tr.u_applied[:lost, 3] != 0.0)
+    np.testing.assert_allclose(tr.tau_applied[-1], -np.array([0.5, 0.3, 0.05]), atol=5e-3)
+    assert np.max(np.linalg.norm(tr.eta[lost:, :2], axis=1)) < 0.01  # held within 1 cm
+
+
+def test_a_failure_naming_no_thruster_of_the_vessel_is_refused_by_name() -> None:
+    data = read_scenario_data(SCENARIOS / "csad_calm.yaml")
+    with pytest.raises(ValueError, match=r"unknown: \['bow'\]"):
+        scenario_from_dict({**data, "failures": [{"at_s": 5.0, "thrusters": ["bow"]}]})

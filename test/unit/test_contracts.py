@@ -48,6 +48,8 @@ THRUSTER_CASES: dict[str, tuple[Any, dict[str, Any]]] = {
     "thrusters.angle_min_deg": ([-math.inf, -math.inf, -100.0], RANGED),
     "thrusters.angle_max_deg": ([math.inf, math.inf, 100.0], RANGED),
     "thrusters.forbidden_deg": (["none", "none", "150..210"], AZIMUTH),
+    "failures": (["1.0:bow"], {}),
+    "failed_thrusters": (["bow"], {}),
 }
 
 

@@ -78,3 +78,20 @@ def test_plant_step_applies_its_own_limits_and_reports_applied_force() -> None:
 def test_plant_step_rejects_bad_commands(command: list[float], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         plant_step(PlantConfig(), initial_state(PlantConfig(), [0, 0, 0]), command, 0.0, 0.01)
+
+
+def test_a_scheduled_failure_stops_the_thruster_from_its_time_on() -> None:
+    from dp_plant.params import failed_mask, failure_schedule
+
+    schedule = failure_schedule(["2.0:bow", "none", "1.0:stern_port+stern_starboard"])
+    assert schedule == ((1.0, ("stern_port", "stern_starboard")), (2.0, ("bow",)))
+    cfg = PlantConfig(failures=((0.5, ("bow",)),))
+    s = initial_state(cfg, [0.0, 0.0, 0.0])
+    assert list(plant_step(cfg, s, [1.0, 1.0, 1.0], 0.4, 0.1).u_applied) == [1.0, 1.0, 1.0]
+    assert list(plant_step(cfg, s, [1.0, 1.0, 1.0], 0.5, 0.1).u_applied) == [1.0, 1.0, 0.0]
+    now = failed_mask(["stern_port"], cfg.thruster_names)
+    assert list(plant_step(cfg, s, [1.0, 1.0, 1.0], 0.0, 0.1, failed=now).u_applied) == [0, 1, 1]
+    with pytest.raises(ValueError, match=r"failed_thrusters: \['aft'\] are not thrusters"):
+        failed_mask(["aft"], cfg.thruster_names)
+    with pytest.raises(ValueError, match="expected 'AT_S:NAME"):
+        failure_schedule(["soon:bow"])
