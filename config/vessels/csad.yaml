@@ -1,7 +1,7 @@
 # C/S Arctic Drillship (CSAD), NTNU Marine Cybernetics laboratory, 1:90 model of a drillship
 # (Lpp 2.578 m, B 0.444 m, T 0.133 m, m = 127.5 kg), as published with MCSimPython 0.1.6
 # (PyPI; its vessel_data/CSAD/):
-# - M = MRB + A(omega -> inf) and D = B(omega -> inf) + Bv in surge, sway and yaw, exactly as
+# - M = MRB + A(omega -> inf) and D = B(omega -> inf) + Bv in surge, sway and yaw, to the last digit as
 #   its 3-DOF manoeuvring model CSADMan3DOF builds them from vessel_json.json (about the
 #   model's body origin; MRB's yaw inertia 61.77 kg m^2 as published);
 # - six azimuths (thruster_data.py): positions lx, ly; thrust_max 1.5 N; alpha_dot_max 2 rad/s;
@@ -15,8 +15,8 @@ name: csad
 description: C/S Arctic Drillship, 1:90 model, six azimuths (NTNU, MCSimPython)
 source: "MCSimPython 0.1.6 vessel_data/CSAD (vessel_json.json, thruster_data.py), CSADMan3DOF"
 scale: 90.0
-M: [[128.997, 0.0, 0.0], [0.0, 139.144, 0.592183], [0.0, 0.592183, 70.1632]]
-D: [[85.1465, 0.0, 0.0], [0.0, 667.224, 43.0891], [0.0, 43.0891, 276.112]]
+M: [[128.9965958387293, 0.0, 0.0], [0.0, 139.144401, 0.59218287], [0.0, 0.59218287, 70.16320879999999]]
+D: [[85.14653745502135, 0.0, 0.0], [0.0, 667.223762, 43.089149], [0.0, 43.089149, 276.112354]]
 thrusters:
   - {name: t1, type: azimuth, x: 1.0678,  y: 0.0,     max_thrust_N: 1.5, slew_deg_s: 114.591559026, rate_limit_N_s: 7.51}
   - {name: t2, type: azimuth, x: 0.9344,  y: 0.11,    max_thrust_N: 1.5, slew_deg_s: 114.591559026, rate_limit_N_s: 7.65}
