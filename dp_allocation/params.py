@@ -24,13 +24,15 @@ from dp_common.params import (
     thruster_specs,
     thrusters_from,
 )
-from dp_common.validation import vector
+from dp_common.validation import positive, vector
 
 
 @dataclass(frozen=True)
 class AllocatorSettings(ChainInputs):
     config: AllocationConfig | LayoutConfig  # the paper's B^-1 family, or any layout
     publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
+    thrust_feedback: bool = False  # allocate from the plant's thrust/feedback (a layout)
+    rate_hz: float = 100.0  # the loop's rate: one period is what an azimuth may turn
 
 
 def build(v: Mapping[str, Any]) -> AllocatorSettings:
@@ -38,7 +40,19 @@ def build(v: Mapping[str, Any]) -> AllocatorSettings:
     weights = tuple(vector("allocation.weights", v["allocation.weights"], 3))
     kind = LayoutConfig if method in LAYOUT_METHODS else AllocationConfig
     cfg = kind(thrusters_from(v), method, weights)
-    return AllocatorSettings(cfg, bool(v["publish_allocated"]), **chain_inputs(v))
+    feedback = bool(v["thrust_feedback"])
+    if isinstance(cfg, LayoutConfig) and not feedback:
+        raise ValueError(
+            f"allocation method {method!r} starts every sample from where the thrusters are: "
+            "it needs thrust_feedback true (and the plant's thrust_feedback, which publishes it)"
+        )
+    return AllocatorSettings(
+        cfg,
+        bool(v["publish_allocated"]),
+        feedback,
+        positive("rate_hz", v["rate_hz"]),
+        **chain_inputs(v),
+    )
 
 
 ALLOCATOR = NodeContract(
@@ -61,6 +75,21 @@ ALLOCATOR = NodeContract(
             "layout, azimuths included",
             read_only=False,
             choices=(*METHODS, *LAYOUT_METHODS),
+        ),
+        ParamSpec(
+            "thrust_feedback",
+            False,
+            "allocate each sample from the plant's thrust/feedback (what each thruster delivers, "
+            "its angle, which work): needed by pinv and constrained",
+        ),
+        ParamSpec(
+            "rate_hz",
+            100.0,
+            "the loop's sample rate [Hz], the plant's: one period is what an azimuth may turn "
+            "and a thrust may change by its rate",
+            True,
+            1.0,
+            1000.0,
         ),
         ParamSpec(
             "publish_allocated",

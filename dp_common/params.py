@@ -310,6 +310,11 @@ def _thruster(name: str, e: Mapping[str, Any]) -> Thruster:
     )
 
 
+def period_ns(rate_hz: float) -> int:
+    """Sample period in integer nanoseconds; stamps are k * period_ns, so they never drift."""
+    return round(1e9 / rate_hz)
+
+
 def finite_non_negative(name: str, value: Any) -> float:
     x = float(value)
     if not (math.isfinite(x) and x >= 0.0):

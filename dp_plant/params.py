@@ -64,11 +64,6 @@ SENSOR_FAULTS = values(SensorFault)
 STALE_S, FUTURE_S = 10.0, 1e6  # the stamp offsets of stale_stamp and future_stamp
 
 
-def period_ns(rate_hz: float) -> int:
-    """Sample period in integer nanoseconds; stamps are k * period_ns, so they never drift."""
-    return round(1e9 / rate_hz)
-
-
 @dataclass(frozen=True, eq=False)
 class PlantSettings(ChainInputs):
     config: PlantConfig
@@ -84,6 +79,7 @@ class PlantSettings(ChainInputs):
     command_timeout_action: TimeoutAction = TimeoutAction.ZERO  # zero thrust, or hold the last
     inject_sensor_fault: SensorFault = SensorFault.NONE  # fault injection on sensors/pose
     failed: FloatArray | None = None  # failed_thrusters as a mask (None: every one works)
+    thrust_feedback: bool = False  # publish thrust/feedback every sample
     wait_for_recorder: bool = False  # activation waits for a recorder on every plant topic
     plausible: Plausible = field(default_factory=Plausible)  # beyond it: a failed run
 
@@ -161,6 +157,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
             ),
             substeps=int(v["substeps"]),
             failures=failure_schedule(v["failures"]),
+            track=bool(v["thrust_feedback"]),
         ),
         mode=Mode(v["mode"]),
         rate_hz=positive("rate_hz", v["rate_hz"]),
@@ -174,6 +171,7 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         command_timeout_action=TimeoutAction(v["command_timeout_action"]),
         inject_sensor_fault=SensorFault(v["inject_sensor_fault"]),
         failed=failed_mask(v["failed_thrusters"], [str(n) for n in v["thrusters.names"]]),
+        thrust_feedback=bool(v["thrust_feedback"]),
         wait_for_recorder=bool(v["wait_for_recorder"]),
         **chain_inputs(v),
         plausible=Plausible(**{k: float(v[f"plausible.{k}"]) for k in _PLAUSIBLE}),
@@ -349,6 +347,12 @@ PLANT = NodeContract(
             choices=TIMEOUT_ACTIONS,
         ),
         STRANGER_SPEC,
+        ParamSpec(
+            "thrust_feedback",
+            False,
+            "publish thrust/feedback every sample: what each working thruster delivers "
+            "(effort [N]) at its angle (position [rad]); a failed one is left out",
+        ),
         ParamSpec(
             "failures",
             [NO_FAILURES],

@@ -44,6 +44,7 @@ class PlantConfig:
     environment: Environment = field(default_factory=Weather)
     substeps: int = 4
     failures: tuple[tuple[float, tuple[str, ...]], ...] = ()  # (at t [s], thrusters lost then)
+    track: bool = False  # keep the thrusters' state even when they act at once (feedback)
     B: FloatArray = field(init=False, repr=False)
     limits: FloatArray = field(init=False, repr=False)
     actuators: ThrusterModel | None = field(init=False, repr=False)  # None: eq 22 at once
@@ -58,7 +59,8 @@ class PlantConfig:
             raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
         object.__setattr__(self, "B", thrust_matrix(self.thrusters))
         object.__setattr__(self, "limits", thrust_limits(self.thrusters))
-        model = ThrusterModel.of(self.thrusters) if dynamic(self.thrusters) else None
+        tracked = self.track or dynamic(self.thrusters)
+        model = ThrusterModel.of(self.thrusters) if tracked else None
         object.__setattr__(self, "actuators", model)
         for at, lost in self.failures:
             unknown = sorted(set(lost) - set(names))

@@ -55,7 +55,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from dp_common.choices import Mode
+from dp_common.params import period_ns
 from dp_hil.ros.conversions import (
+    angles_from_joint_state,
+    joint_state_msg,
     named_values_msg,
     ns_to_time,
     odometry_msg,
@@ -77,13 +80,14 @@ from dp_hil.ros.topics import (
     SENSOR_TWIST,
     THRUST_APPLIED,
     THRUST_COMMAND,
+    THRUST_FEEDBACK,
     TRUTH_ENVIRONMENT,
     TRUTH_ODOMETRY,
     TRUTH_POSE,
     TRUTH_TWIST,
 )
 from dp_plant.environment import PART_NAMES
-from dp_plant.params import FUTURE_S, PLANT, STALE_S, PlantSettings, SensorFault, period_ns
+from dp_plant.params import FUTURE_S, PLANT, STALE_S, PlantSettings, SensorFault
 from dp_plant.plant import PlantConfig, PlantState, initial_state, plant_step, true_pose
 from dp_plant.plausibility import implausible
 from dp_plant.report import PlantReport
@@ -144,6 +148,7 @@ class PlantNode(DpNode[PlantSettings]):
         self._paused_at: float | None = None  # monotonic time of the last deactivation
         self._command: np.ndarray | None = None  # command for the current stamp, if arrived
         self._held = np.zeros(len(self._cfg.thrusters))
+        self._angles: np.ndarray | None = None  # the azimuths' last commanded angles
         self._sent = SentSamples()
         self._missed_steps: list[int] = []
         self._schedule = Schedule(self._dt)
@@ -172,6 +177,9 @@ class PlantNode(DpNode[PlantSettings]):
         self._applied_pub = self.publisher(THRUST_APPLIED)
         self._truth_pub = self.publisher(DISTURBANCE_TRUTH)
         self._environment_pub = self.publisher(TRUTH_ENVIRONMENT)
+        self._feedback_pub = (
+            self.publisher(THRUST_FEEDBACK) if self.settings.thrust_feedback else None
+        )
         if self._lockstep:
             self._clock_pub = self.publisher(CLOCK)
         self._command_sub = self.subscription(THRUST_COMMAND, self._on_command)
@@ -245,11 +253,14 @@ class PlantNode(DpNode[PlantSettings]):
 
     # --- samples ------------------------------------------------------------------------
     def _publish_sensors(self) -> None:
-        """Sample k: what the sensors give (the control side waits for it)."""
+        """Sample k: the thrusters' feedback and what the sensors give (the control side waits
+        for them)."""
         stamp = self._stamp(self._k)
         self._sample_stamp = stamp
         self._command = None
         self._sent.add(stamp, time.monotonic())
+        if self._feedback_pub is not None:
+            self._feedback_pub.publish(self._feedback(stamp))
         eta = true_pose(self._state)
         m = measure(self.settings.sensors, self.settings.seed, self._k, eta, self._state.nu)
         pose = sensor_pose_msg(m.eta, m.eta_std, stamp)
@@ -259,6 +270,22 @@ class PlantNode(DpNode[PlantSettings]):
         self._sensor_pose_pub.publish(pose)
         if self._sensor_twist_pub is not None:
             self._sensor_twist_pub.publish(sensor_twist_msg(m.nu, m.nu_std, stamp))
+
+    def _feedback(self, stamp: int) -> JointState:
+        """thrust/feedback: each working thruster's delivered thrust and angle at t_k."""
+        names = self._cfg.thruster_names
+        a = self._state.actuators
+        if a is not None:
+            thrust, angle, failed = a.thrust, a.angle, np.asarray(a.failed, dtype=bool)
+        else:  # instant thrusters: what was applied over the last period, on their lines
+            thrust = self._held
+            angle = np.array([t.line for t in self._cfg.thrusters])
+            now = self._cfg.failed_at(self._k * self._dt)
+            failed = np.zeros(len(names), dtype=bool) if now is None else now
+            if self.settings.failed is not None:
+                failed = np.logical_or(failed, self.settings.failed)
+        working = [i for i in range(len(names)) if not failed[i]]
+        return joint_state_msg([names[i] for i in working], thrust[working], stamp, angle[working])
 
     def _publish_truth(self) -> None:
         """Sample k for the recorder and the analysis (/clock, truth), after the sensors: the
@@ -282,6 +309,7 @@ class PlantNode(DpNode[PlantSettings]):
             return
         try:
             u = thrust_from_joint_state(msg, self._cfg.thruster_names)
+            angles = angles_from_joint_state(msg, self._cfg.thruster_names)
         except ValueError as exc:
             self._counts.bad_commands += 1
             self.log.warning(f"ignored thrust command: {exc}")
@@ -294,6 +322,8 @@ class PlantNode(DpNode[PlantSettings]):
         if self._command is not None or self._stopping:
             return
         self._command = u
+        if angles is not None:
+            self._angles = angles
         if self.active:
             self._record_latency(stamp)
             self._apply_command()
@@ -408,7 +438,13 @@ class PlantNode(DpNode[PlantSettings]):
         stepped away from the schedule."""
         stamp = self._sample_stamp
         step = plant_step(
-            self._cfg, self._state, u, self._k * self._dt, self._dt, failed=self.settings.failed
+            self._cfg,
+            self._state,
+            u,
+            self._k * self._dt,
+            self._dt,
+            angles=self._angles,
+            failed=self.settings.failed,
         )
         reason = implausible(self.settings.plausible, self.settings.eta0, step)
         if reason:

@@ -13,6 +13,7 @@ from sensor_msgs.msg import JointState
 from dp_common.arrays import FloatArray
 from dp_hil.ros.conversions import (
     eta_from_pose,
+    feedback_from_joint_state,
     nu_from_twist,
     stamp_ns,
     tau_from_wrench,
@@ -25,6 +26,7 @@ from dp_hil.ros.topics import (
     POSE,
     THRUST_APPLIED,
     THRUST_COMMAND,
+    THRUST_FEEDBACK,
     TRUTH_ENVIRONMENT,
     TRUTH_POSE,
     TRUTH_TWIST,
@@ -59,6 +61,10 @@ def _column(values: Mapping[int, np.ndarray], stamps: Sequence[int], width: int)
     """The values at the stamps, shape (len(stamps), width); a missing sample is NaN."""
     missing = np.full(width, np.nan)
     return np.array([values.get(s, missing) for s in stamps]).reshape(-1, width)
+
+
+def _delivered(m: Any, names: tuple[str, ...]) -> np.ndarray:
+    return feedback_from_joint_state(m, names)[0]
 
 
 def _environment_parts(m: Any) -> np.ndarray:
@@ -98,9 +104,15 @@ def trajectory_from_samples(
     eta_hat[:, 2] = np.unwrap(eta_hat[:, 2])
     tau_applied = _column(by_stamp(THRUST_APPLIED, WrenchStamped, tau_from_wrench), steps, 3)
     commands = by_stamp(THRUST_COMMAND, JointState, lambda m: thrust_from_joint_state(m, names))
-    # thrust/applied carries B u_applied; per-thruster forces come back through pinv(B): exact
-    # for a square B (CS2), only the minimum-norm split for more thrusters than DOF
-    b_pinv = np.linalg.pinv(B)
+    # per-thruster forces: thrust/feedback of the next sample when the run has it (what each
+    # thruster delivered at the end of the period; a failed one 0); else thrust/applied (B
+    # u_applied) through pinv(B): exact for a square B (CS2), only the minimum-norm split for
+    # more thrusters than DOF
+    feedback = by_stamp(THRUST_FEEDBACK, JointState, lambda m: _delivered(m, names))
+    if feedback:
+        u_applied = _column(feedback, stamps[1:], len(names))
+    else:
+        u_applied = (tau_applied @ np.linalg.pinv(B).T).reshape(-1, len(names))
     return Trajectory(
         t=(np.array(stamps) - stamps[0]) * 1e-9,
         eta=eta,
@@ -108,7 +120,7 @@ def trajectory_from_samples(
         d_hat=_column(by_stamp(DISTURBANCE_ESTIMATE, WrenchStamped, tau_from_wrench), stamps, 3),
         tau_cmd=_column(by_stamp(CONTROL_WRENCH, WrenchStamped, tau_from_wrench), steps, 3),
         u_cmd=_column(commands, steps, len(names)),
-        u_applied=(tau_applied @ b_pinv.T).reshape(-1, len(names)),
+        u_applied=u_applied,
         tau_applied=tau_applied,
         d_true=_column(by_stamp(DISTURBANCE_TRUTH, WrenchStamped, tau_from_wrench), steps, 3),
         thruster_names=names,

@@ -83,12 +83,6 @@ def run_graph(
     opts = RunOptions(
         mode=Mode(mode), out_dir=out_dir, domain_id=domain_id, namespace=namespace, **options
     )
-    if scn.plant.config.actuators is not None or not hasattr(scn.allocator.config, "B"):
-        raise ValueError(
-            f"scenario {scn.name}: its thrusters lag, rate-limit or turn (or it allocates with "
-            f"{scn.allocator.config.method!r}); the graph has no thruster feedback topic yet, "
-            "so it runs in process only (dp-hil simulate)"
-        )
     if opts.out_dir is None:
         opts = _with_out_dir(opts, default_out_dir(scn, str(opts.mode)))
     if opts.split == Split.NETNS:

@@ -8,6 +8,7 @@ JointState.effort. Stamps are integer nanoseconds; a run's stamps are epoch + k 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -167,12 +168,56 @@ def tau_from_wrench(msg: WrenchStamped) -> FloatArray:
     return np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z])
 
 
-def joint_state_msg(names: Sequence[str], forces: ArrayLike, stamp: int) -> JointState:
+def joint_state_msg(
+    names: Sequence[str], forces: ArrayLike, stamp: int, angles: ArrayLike | None = None
+) -> JointState:
+    """Per-thruster thrust in effort [N] and, for a layout with azimuths, each thruster's angle
+    in position [rad] (DESIGN: arrays of actuators are JointState)."""
     msg = JointState()
     msg.header.stamp = ns_to_time(stamp)
     msg.name = list(names)
     msg.effort = [float(v) for v in np.asarray(forces, float)]
+    if angles is not None:
+        msg.position = [float(v) for v in np.asarray(angles, float)]
     return msg
+
+
+def angles_from_joint_state(msg: JointState, names: Sequence[str]) -> FloatArray | None:
+    """The angles (position) ordered like names; None when the message carries none."""
+    if not len(msg.position):
+        return None
+    if len(msg.position) != len(msg.name):
+        raise ValueError(
+            f"thrust command: {len(msg.name)} names but {len(msg.position)} angles (position)"
+        )
+    by_name = dict(zip(msg.name, msg.position, strict=True))
+    angles = np.array([by_name[n] for n in names], dtype=float)
+    if not np.all(np.isfinite(angles)):
+        raise ValueError(f"thrust command: non-finite angle {angles.tolist()}")
+    return angles
+
+
+def feedback_from_joint_state(
+    msg: JointState, names: Sequence[str]
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """thrust/feedback -> (thrust, angle, available) ordered like names: a thruster the message
+    leaves out has failed (0 N, its angle unknown: NaN)."""
+    if len(msg.effort) != len(msg.name) or len(msg.position) != len(msg.name):
+        raise ValueError(
+            f"thrust feedback: {len(msg.name)} names, {len(msg.effort)} efforts, "
+            f"{len(msg.position)} positions"
+        )
+    unknown = sorted(set(msg.name) - set(names))
+    if unknown:
+        raise ValueError(f"thrust feedback: unknown thrusters {unknown}")
+    effort = dict(zip(msg.name, msg.effort, strict=True))
+    position = dict(zip(msg.name, msg.position, strict=True))
+    thrust = np.array([effort.get(n, 0.0) for n in names], dtype=float)
+    angle = np.array([position.get(n, math.nan) for n in names], dtype=float)
+    available = np.array([n in effort for n in names])
+    if not (np.all(np.isfinite(thrust)) and np.all(np.isfinite(angle[available]))):
+        raise ValueError(f"thrust feedback: non-finite values {list(msg.effort)}")
+    return thrust, angle, available
 
 
 def thrust_from_joint_state(msg: JointState, names: Sequence[str]) -> FloatArray:

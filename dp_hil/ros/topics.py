@@ -32,6 +32,7 @@ TRUTH_ODOMETRY = "truth/odometry"
 THRUST_APPLIED = "thrust/applied"
 THRUST_COMMAND = "thrust/command"
 THRUST_ALLOCATED = "thrust/allocated"
+THRUST_FEEDBACK = "thrust/feedback"  # what each working thruster delivers, at its angle
 CONTROL_WRENCH = "control/wrench"
 DISTURBANCE_ESTIMATE = "disturbance/estimate"
 DISTURBANCE_TRUTH = "disturbance/truth"
@@ -161,6 +162,15 @@ TOPICS: tuple[Topic, ...] = (
         (Reader("plant"),),
         "chain",
         1,
+    ),
+    Topic(  # sample k: the thrusters as they are at t_k (the end of period k-1)
+        THRUST_FEEDBACK,
+        "sensor_msgs/msg/JointState",
+        "plant",
+        (Reader("allocator", ("allocator", "thrust_feedback", True)),),
+        "chain",
+        1,
+        when=("plant", "thrust_feedback", True),
     ),
     Topic(
         THRUST_ALLOCATED,

@@ -39,15 +39,15 @@ from typing import Any
 import yaml
 
 from dp_allocation.allocation import AllocationConfig, Feasibility, feasibility
-from dp_allocation.layout import LayoutConfig, layout_feasibility
+from dp_allocation.layout import LAYOUT_METHODS, LayoutConfig, layout_feasibility
 from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_common.arrays import FloatArray
-from dp_common.params import AS_AHEAD, NO_SECTORS, NodeContract
+from dp_common.params import AS_AHEAD, NO_SECTORS, NodeContract, period_ns
 from dp_common.thrusters import DEFAULT_ANGLE, LEGACY_AXES, Kind, symmetric
 from dp_control.params import CONTROLLER, ControllerSettings
 from dp_hil.scenario.vessels import THRUSTER_KEYS, library, load_vessel
 from dp_observer.params import OBSERVER, ObserverSettings
-from dp_plant.params import PLANT, PlantSettings, period_ns
+from dp_plant.params import PLANT, PlantSettings
 
 CONTRACTS: dict[str, NodeContract[Any]] = {
     "plant": PLANT,
@@ -57,7 +57,7 @@ CONTRACTS: dict[str, NodeContract[Any]] = {
 }
 OBSERVERS = {"nonlinear": True, "none": False}
 # nodes whose rate_hz is the plant's (the observer's sensor schedule, the controller's gain check)
-RATE_FOLLOWERS = ("observer", "controller")
+RATE_FOLLOWERS = ("observer", "controller", "allocator")
 # sections whose keys are parameters `<section>.<key>` of the node(s) that have them
 PREFIX_SECTIONS = (
     "gains",
@@ -248,6 +248,7 @@ def scenario_parameters(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     _failures(data.get("failures"), p)
     _prefix_sections(data, p)
     _node_sections(data, p)
+    _feedback(p)
     return p.values
 
 
@@ -360,6 +361,16 @@ def _failures(items: Any, p: _Params) -> None:
             raise ValueError(f"{where}.thrusters: expected a list of thruster names, got {names!r}")
         entries.append(f"{float(at)!r}:{'+'.join(names)}")
     p.put("plant", "failures", entries or ["none"], "failures")
+
+
+def _feedback(p: _Params) -> None:
+    """A layout's allocation (pinv, constrained) starts from the thrusters' feedback: the plant
+    publishes it and the allocator reads it (unless the file says otherwise)."""
+    if p.values["allocator"].get("allocation.method") not in LAYOUT_METHODS:
+        return
+    for node in ("plant", "allocator"):
+        if "thrust_feedback" not in p.values[node]:
+            p.put(node, "thrust_feedback", True, "allocation.method")
 
 
 def _prefix_sections(data: Mapping[str, Any], p: _Params) -> None:
