@@ -1,0 +1,53 @@
+"""A vessel with azimuths through the node graph: the plant's thrust/feedback, the allocator
+starting each sample from it, a thruster lost during the run (real processes, real DDS)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from dp_hil.bag.bagfile import read_bag
+from dp_hil.graph.launcher import run_graph
+from dp_hil.ros.conversions import feedback_from_joint_state, stamp_ns
+from dp_hil.ros.topics import THRUST_FEEDBACK
+from dp_hil.scenario.scenario import merged, read_scenario_data, scenario_from_dict
+from dp_hil.sim.closed_loop import simulate
+from test.paths import SCENARIOS
+
+pytestmark = pytest.mark.graph
+
+
+def test_csad_through_the_graph_loses_a_thruster_and_follows_the_in_process_loop(
+    tmp_path: Path, domain_id: int
+) -> None:
+    data = merged(read_scenario_data(SCENARIOS / "csad_calm.yaml"), {"duration_s": 4.0})
+    scn = scenario_from_dict({**data, "failures": [{"at_s": 2.0, "thrusters": ["t4"]}]})
+    run = run_graph(scn, "lockstep", tmp_path, domain_id, "/csad", progress=None)
+    ref = simulate(scn)
+    traj = run.trajectory
+    assert run.exit_codes == dict.fromkeys(run.exit_codes, 0)
+    # not the 1e-9 of CyberShip II's B^-1 yet: the QP's answer moves with its inputs' last bits
+    # (the pose's quaternion round trip, ~1e-16 rad) where its active set changes, and the
+    # thrusters' state carries that on: nanometres of the vessel, micronewtons of 1.5 N
+    for name in ("eta", "nu", "d_hat"):  # the vessel and what the control side saw
+        np.testing.assert_allclose(getattr(traj, name), getattr(ref, name), rtol=0, atol=1e-7)
+    np.testing.assert_allclose(traj.u_cmd, ref.u_cmd, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(traj.u_applied, ref.u_applied, rtol=0, atol=1e-4)
+    lost = int(2.0 * 50)
+    assert np.all(traj.u_applied[lost:, 3] == 0.0) and np.any(traj.u_applied[:lost, 3] != 0.0)
+    # the feedback in the bag: every sample, t4 left out from the failure on
+    bag = read_bag(next((tmp_path / "bag").glob("*.mcap")))
+    topic = f"/csad/{THRUST_FEEDBACK}"
+    feedback = [deserialize_message(m.data, JointState) for m in bag.messages if m.topic == topic]
+    assert len(feedback) == scn.steps + 1
+    t0 = stamp_ns(feedback[0])
+    names = scn.plant.config.thruster_names
+    for msg in feedback:
+        k = round((stamp_ns(msg) - t0) / (scn.dt * 1e9))
+        _, angle, available = feedback_from_joint_state(msg, names)
+        assert bool(available[3]) == (k <= lost), k  # the period from 2 s on is without t4
+        assert np.all(np.isfinite(angle[available]))
