@@ -214,7 +214,10 @@ class GraphRun:
             }
             self.names.insert(0, "recorder")  # configured first: nothing published unheard
         if o.foxglove_port is not None:
-            node_params["foxglove"] = {"port": o.foxglove_port}
+            thrusters = {
+                k: v for k, v in self.params["plant"].items() if k.startswith("thrusters.")
+            }
+            node_params["foxglove"] = {"port": o.foxglove_port, **thrusters}
             self.viewers.append("foxglove")
         if o.lifecycle_from != LifecycleFrom.ANY:
             for values in node_params.values():

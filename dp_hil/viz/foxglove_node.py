@@ -33,8 +33,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from dp_common.params import EXIT_BAD_PARAMETER
-from dp_common.thrusters import CS2_THRUSTERS
+from dp_common.params import EXIT_BAD_PARAMETER, thruster_specs, thrusters_from
 from dp_hil.bag.bagfile import leading_stamp_ns, message_definition
 from dp_hil.ros.conversions import eta_from_pose, stamp_ns
 from dp_hil.ros.process import init_process
@@ -65,12 +64,19 @@ class FoxgloveNode(Node):
         except Exception as exc:  # the SDK raises its own error types
             raise ValueError(f"cannot serve on {host}:{port}: {exc}") from exc
         self.port = self.server.port
+        # the vessel's thrusters as the plant has them (the launcher passes its parameters)
+        values = {
+            spec.name: self.declare_parameter(spec.name, spec.default).value
+            for spec in thruster_specs("as the plant's")
+        }
+        self._thrusters = thrusters_from(values)
         self.log: RcutilsLogger = self.get_logger()  # type: ignore[no-untyped-call]
         self._channels: dict[str, foxglove.Channel] = {}
         self._stamp_ns = 0
         self._eta: Any = None
         self._setpoint: Any = None
         self._thrust: dict[str, float] = {}
+        self._angles: dict[str, float] = {}
         self._track: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
         self._subs = []
         for row in TOPICS:
@@ -82,7 +88,9 @@ class FoxgloveNode(Node):
                     SETPOINT,
                     self._on_setpoint,
                     qos,
-                    event_callbacks=None if live else SubscriptionEventCallbacks(
+                    event_callbacks=None
+                    if live
+                    else SubscriptionEventCallbacks(
                         incompatible_qos=lambda _event: None  # the volatile reader takes those
                     ),
                 )
@@ -123,6 +131,7 @@ class FoxgloveNode(Node):
         def thrust(data: bytes) -> None:
             msg = deserialize_message(data, JointState)
             self._thrust = dict(zip(msg.name, msg.effort, strict=False))
+            self._angles = dict(zip(msg.name, msg.position, strict=False))  # a layout's
 
         return {TRUTH_POSE: pose, THRUST_COMMAND: thrust}
 
@@ -134,7 +143,9 @@ class FoxgloveNode(Node):
             return
         self._track.append((float(self._eta[0]), float(self._eta[1])))
         self._transforms.log(transforms(self._stamp_ns, self._eta), log_time=self._stamp_ns)
-        update = scene(self._stamp_ns, self._setpoint, self._track, self._thrust, CS2_THRUSTERS)
+        update = scene(
+            self._stamp_ns, self._setpoint, self._track, self._thrust, self._thrusters, self._angles
+        )
         self._scene.log(update, log_time=self._stamp_ns)
 
     def close(self) -> None:

@@ -110,12 +110,19 @@ def _identity() -> Pose:
     return Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=yaw_quaternion(0.0))
 
 
-def _thrust_arrow(thruster: Thruster, thrust_n: float) -> ArrowPrimitive:
-    """An arrow at the thruster along the force it gives the hull (its line: surge +x, sway +y)."""
+def arrow_heading(thruster: Thruster, thrust_n: float, angle: float | None = None) -> float:
+    """The direction [rad, body] of the force a thruster gives the hull: its angle (an azimuth's
+    as commanded; a fixed one's line: surge +x, sway +y), turned by pi when it pushes astern."""
+    heading = thruster.line if angle is None else angle
+    return heading + math.pi if thrust_n < 0.0 else heading
+
+
+def _thrust_arrow(
+    thruster: Thruster, thrust_n: float, angle: float | None = None
+) -> ArrowPrimitive:
+    """An arrow at the thruster along the force it gives the hull (arrow_heading)."""
     length = min(abs(thrust_n) * ARROW_M_PER_N, ARROW_MAX_M)
-    heading = thruster.line
-    if thrust_n < 0.0:
-        heading += math.pi
+    heading = arrow_heading(thruster, thrust_n, angle)
     return ArrowPrimitive(
         pose=Pose(
             position=Vector3(x=thruster.x, y=thruster.y, z=0.0),
@@ -135,6 +142,7 @@ def scene(
     track: Sequence[tuple[float, float]],
     thrust_n: dict[str, float],
     thrusters: Sequence[Thruster],
+    angles: dict[str, float] | None = None,
 ) -> SceneUpdate:
     """The vessel outline with its thrust arrows, the setpoint outline and the track so far."""
     t = timestamp(stamp_ns)
@@ -144,7 +152,11 @@ def scene(
         id="vessel",
         frame_locked=True,
         lines=[_outline(_identity(), VESSEL, 3.0)],
-        arrows=[_thrust_arrow(th, thrust_n[th.name]) for th in thrusters if th.name in thrust_n],
+        arrows=[
+            _thrust_arrow(th, thrust_n[th.name], (angles or {}).get(th.name))
+            for th in thrusters
+            if th.name in thrust_n
+        ],
     )
     entities = [vessel]
     if setpoint is not None:
