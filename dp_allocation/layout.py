@@ -54,7 +54,8 @@ from dp_common.thrusters import (
 )
 
 LAYOUT_METHODS = ("pinv", "constrained")
-SLACK_WEIGHT = 1e8  # a shortfall of the whole capacity costs this many times full thrust
+SLACK_WEIGHT = 1e3  # when the demand cannot be met: a shortfall of the whole capacity costs this
+# many times full thrust (a feasible demand is met exactly: the equality is hard first)
 POLYGON_STEP = math.pi / 16  # the thrust circle's edges within a wedge
 WEDGE_MAX = 0.49 * math.pi  # half-width of the largest wedge (convex: below pi / 2)
 EDGE = 1e-6  # rad kept from a forbidden sector's edge (the sector includes its edges)
@@ -295,15 +296,27 @@ def _qp(
             row_up.append(bound)
             row_low.append(-np.inf)
             sense.append(0)
-    x, _, flag, info = daqp.solve(
-        np.diag(2.0 * np.concatenate([cfg.cost, cfg.slack])),
-        np.zeros(n_f + 3),
-        np.vstack(rows),
-        np.concatenate([upper, row_up]),
-        np.concatenate([lower, row_low]),
-        np.concatenate([np.zeros(n_f + 3, dtype=np.int32), np.array(sense, dtype=np.int32)]),
-        primal_tol=PRIMAL_TOL,
-    )
+    a = np.vstack(rows)
+    kinds = np.concatenate([np.zeros(n_f + 3, dtype=np.int32), np.array(sense, dtype=np.int32)])
+
+    def solve(slack_free: bool) -> tuple[Any, int, Any]:
+        up, low = upper.copy(), lower.copy()
+        if not slack_free:  # the demand as a hard equality
+            up[n_f:], low[n_f:] = 0.0, 0.0
+        x, _, flag, info = daqp.solve(
+            np.diag(2.0 * np.concatenate([cfg.cost, cfg.slack])),
+            np.zeros(n_f + 3),
+            a,
+            np.concatenate([up, row_up]),
+            np.concatenate([low, row_low]),
+            kinds,
+            primal_tol=PRIMAL_TOL,
+        )
+        return x, flag, info
+
+    x, flag, info = solve(slack_free=False)  # met exactly, at least power, if it can be
+    if flag < 1:  # it cannot: the least weighted shortfall
+        x, flag, info = solve(slack_free=True)
     if flag < 1:
         return None
     return np.asarray(x, dtype=float), int(info.get("iterations", 0))

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
 from dp_common.frames import heading, mv, pose_error, rotate, rotate_t, skew_t
+from dp_common.similarity import damping_bound, rate_bound, said
 from dp_common.validation import (
     matrix3,
     min_eigenvalue,
@@ -30,12 +31,14 @@ from dp_common.vessel import VesselModel
 class BacksteppingConfig:
     """Gains K1 (positive definite diagonal) and K2 (symmetric positive definite), 3x3 each.
 
-    Validated against the closed-loop bound of eq (18)-(19): K1 > I/2 and K2 > I.
+    Validated against the closed-loop bound of eq (18)-(19): K1 > I/2 and K2 > I, in the
+    paper's units (for another vessel Froude-scaled from the paper's model: reference_scale).
     """
 
     K1: FloatArray = field(default_factory=lambda: np.diag([2.0, 2.0, 2.0]))
     K2: FloatArray = field(default_factory=lambda: np.diag([7.0, 7.0, 7.0]))
     model: VesselModel = field(default_factory=VesselModel)
+    reference_scale: float = 1.0  # the vessel against the paper's model (dp_common.similarity)
 
     def __post_init__(self) -> None:
         k1 = matrix3("K1", self.K1)
@@ -43,8 +46,16 @@ class BacksteppingConfig:
         require_diagonal("K1", k1)
         require_positive_definite("K1", k1)
         require_positive_definite("K2", k2)
-        require_min_eigenvalue("K1", k1, 0.5, "the closed-loop condition K1 > I/2 of eq 18-19")
-        require_min_eigenvalue("K2", k2, 1.0, "the closed-loop condition K2 > I of eq 18-19")
+        r = self.reference_scale
+        require_min_eigenvalue(
+            "K1",
+            k1,
+            0.5 * rate_bound(r),
+            "the closed-loop condition K1 > I/2 of eq 18-19" + said(r),
+        )
+        require_min_eigenvalue(
+            "K2", k2, damping_bound(r), "the closed-loop condition K2 > I of eq 18-19" + said(r)
+        )
         object.__setattr__(self, "K1", k1)
         object.__setattr__(self, "K2", k2)
 

@@ -39,7 +39,10 @@ from dp_control.sampling import sampled_loop_problem
 
 def _backstepping(v: Mapping[str, Any]) -> ControlLaw:
     return BacksteppingConfig(
-        np.asarray(v["gains.K1"], float), np.asarray(v["gains.K2"], float), vessel_model(v)
+        np.asarray(v["gains.K1"], float),
+        np.asarray(v["gains.K2"], float),
+        vessel_model(v),
+        float(v["gains.reference_scale"]),
     )
 
 
@@ -144,6 +147,16 @@ CONTROLLER = NodeContract(
             "pid.integral_limit_N",
             flat(default_of(PidConfig, "integral_limit")),
             "anti-windup: |Ki z| <= this per DOF [N, N, N m] (the thrusters' reach)",
+        ),
+        ParamSpec(
+            "gains.reference_scale",
+            1.0,
+            "the vessel's length over CyberShip II's (1.255 m): the paper's conditions on the "
+            "gains are checked Froude-scaled to its model (dp_common/similarity.py); 1: the "
+            "paper's vessel; a vessel of the library sets it",
+            True,
+            1e-3,
+            1e4,
         ),
         ParamSpec(
             "gains.K1",

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 
 from dp_common.arrays import FloatArray
 from dp_common.frames import mv
+from dp_common.similarity import rate_bound, said
 from dp_common.validation import matrix3, require_min_eigenvalue, require_positive_definite
 from dp_common.vessel import VesselModel
 
@@ -33,22 +34,28 @@ from dp_common.vessel import VesselModel
 class ObserverConfig:
     """Observer gain K0 (symmetric positive definite, 3x3) and the nominal vessel model.
 
-    The observer converges for lambda_min(K0) > 1/2 (eq 11). The closed-loop bound of
-    eq (18)-(19) also needs K0 > I; set closed_loop_bound=False to use the observer alone
-    (e.g. re-estimating a recorded run with another gain).
+    The observer converges for lambda_min(K0) > 1/2 (eq 11), in the paper's units: for another
+    vessel the bound is Froude-scaled from the paper's model (reference_scale,
+    dp_common.similarity). The closed-loop bound of eq (18)-(19) also needs K0 > I; set
+    closed_loop_bound=False to use the observer alone (e.g. re-estimating a recorded run with
+    another gain).
     """
 
     K0: FloatArray = field(default_factory=lambda: np.diag([5.0, 5.0, 5.0]))
     model: VesselModel = field(default_factory=VesselModel)
     closed_loop_bound: bool = True
+    reference_scale: float = 1.0  # the vessel against the paper's model (dp_common.similarity)
     _eig: tuple[FloatArray, FloatArray] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         k0 = matrix3("K0", self.K0)
         require_positive_definite("K0", k0)
-        require_min_eigenvalue("K0", k0, 0.5, "the observer condition of eq 11")
+        r = self.reference_scale
+        rate = rate_bound(r)
+        require_min_eigenvalue("K0", k0, 0.5 * rate, "the observer condition of eq 11" + said(r))
         if self.closed_loop_bound:
-            require_min_eigenvalue("K0", k0, 1.0, "the closed-loop condition K0 > I of eq 18-19")
+            rule = "the closed-loop condition K0 > I of eq 18-19" + said(r)
+            require_min_eigenvalue("K0", k0, rate, rule)
         object.__setattr__(self, "K0", k0)
         object.__setattr__(self, "_eig", np.linalg.eigh(k0))
 

@@ -100,7 +100,13 @@ def within_nyquist(cfg: ObserverConfig, rate_hz: float) -> None:
 
 def build(v: Mapping[str, Any]) -> ObserverSettings:
     cfg = (
-        ObserverConfig(np.asarray(v["gains.K0"], float), vessel_model(v)) if v["enabled"] else None
+        ObserverConfig(
+            np.asarray(v["gains.K0"], float),
+            vessel_model(v),
+            reference_scale=float(v["gains.reference_scale"]),
+        )
+        if v["enabled"]
+        else None
     )
     if cfg is not None:
         within_nyquist(cfg, positive("rate_hz", v["rate_hz"]))
@@ -119,6 +125,16 @@ OBSERVER = NodeContract(
     "observer",
     (
         *vessel_specs("modelled"),
+        ParamSpec(
+            "gains.reference_scale",
+            1.0,
+            "the vessel's length over CyberShip II's (1.255 m): the paper's conditions on the "
+            "gains are checked Froude-scaled to its model (dp_common/similarity.py); 1: the "
+            "paper's vessel; a vessel of the library sets it",
+            True,
+            1e-3,
+            1e4,
+        ),
         ParamSpec(
             "gains.K0",
             diagonal(default_of(ObserverConfig, "K0")),

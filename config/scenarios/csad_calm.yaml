@@ -1,9 +1,9 @@
 # The C/S Arctic Drillship (config/vessels/csad.yaml: six azimuths of 1.5 N, slewing 2 rad/s,
 # thrust rate-limited as its propellers spin up) holding station in calm water against a
 # constant disturbance, from 0.58 m and 5 deg off. Allocation: the constrained QP every sample
-# (dp_allocation/layout.py). Gains: the paper's (K1 = 2, K2 = 7, K0 = 5); with CSAD's 50x
-# heavier hull they give a slow, unsaturated approach (vessel-derived gains: issue 24, item 5).
-# In process only for now: the graph has no thruster feedback topic yet.
+# (dp_allocation/layout.py). Gains derived from the vessel (dp_hil/scenario/scenario.py:
+# derived_gains: a full-scale bandwidth of 0.08 rad/s Froude-scaled, K1 = omega, K2 = 2 omega M,
+# K0 = 2 omega; the paper's conditions checked Froude-scaled to its model).
 name: csad_calm
 description: "CSAD (6 azimuths) holds [0, 0, 0] from 0.58 m / 5 deg off against a constant d"
 rate_hz: 50.0

@@ -43,9 +43,10 @@ from dp_allocation.layout import LAYOUT_METHODS, LayoutConfig, layout_feasibilit
 from dp_allocation.params import ALLOCATOR, AllocatorSettings
 from dp_common.arrays import FloatArray
 from dp_common.params import AS_AHEAD, NO_SECTORS, NodeContract, period_ns
+from dp_common.similarity import reference_scale
 from dp_common.thrusters import DEFAULT_ANGLE, LEGACY_AXES, Kind, symmetric
 from dp_control.params import CONTROLLER, ControllerSettings
-from dp_hil.scenario.vessels import THRUSTER_KEYS, library, load_vessel
+from dp_hil.scenario.vessels import THRUSTER_KEYS, VesselSpec, library, load_vessel
 from dp_observer.params import OBSERVER, ObserverSettings
 from dp_plant.params import PLANT, PlantSettings
 
@@ -166,10 +167,35 @@ def _thruster_row(item: Any, where: str) -> dict[str, Any]:
     }
 
 
+DP_BANDWIDTH_RAD_S = 0.08  # full scale: a closed-loop position period of ~80 s, a DP vessel's
+
+
+def bandwidth(spec: VesselSpec) -> float:
+    """The position bandwidth [rad/s] at the vessel's scale: DP_BANDWIDTH_RAD_S Froude-scaled."""
+    return DP_BANDWIDTH_RAD_S * math.sqrt(spec.scale)
+
+
+def derived_gains(spec: VesselSpec) -> dict[str, Any]:
+    """Gains from the vessel (explicit ones override): with omega its bandwidth, K1 = omega I
+    (z1 decays at omega), K2 = 2 omega M (M z2_dot = -K2 z2 + d~: the inner loop twice as
+    fast), K0 = 2 omega I (the disturbance estimate as fast); the paper's conditions checked on
+    them Froude-scaled to its model (reference_scale: dp_common/similarity.py)."""
+    omega = bandwidth(spec)
+    length = spec.wind.get("length_m", spec.waves.get("length_m"))
+    r = 1.0 if length is None else reference_scale(length / spec.scale)
+    return {
+        "K1": [omega] * 3,
+        "K2": (2.0 * omega * spec.model.M).reshape(-1).tolist(),
+        "K0": [2.0 * omega] * 3,
+        "reference_scale": r,
+    }
+
+
 def _vessel_data(data: Mapping[str, Any]) -> Mapping[str, Any]:
     """`vessel: NAME_OR_FILE` (the library, dp_hil/scenario/vessels.py) expanded into the
-    vessel's M, D, thrusters, its wind and wave-drift coefficients and its scale; the
-    scenario's own keys win. `model: NAME_OR_FILE` likewise for M, D and thrusters."""
+    vessel's M, D, thrusters, its wind and wave-drift coefficients, its scale and gains derived
+    from it (derived_gains); the scenario's own keys win. `model: NAME_OR_FILE` likewise for
+    M, D and thrusters."""
     out = dict(data)
     for key in ("vessel", "model"):
         named = data.get(key)
@@ -183,6 +209,8 @@ def _vessel_data(data: Mapping[str, Any]) -> Mapping[str, Any]:
                 "environment": {"scale": spec.scale},
                 "wind": dict(spec.wind),
                 "waves": dict(spec.waves),
+                "gains": derived_gains(spec),
+                "pid": {"omega": [bandwidth(spec)] * 3},
             }
             out = merged(extra, out)
     return out

@@ -24,7 +24,12 @@ pytestmark = pytest.mark.graph
 def test_csad_through_the_graph_loses_a_thruster_and_follows_the_in_process_loop(
     tmp_path: Path, domain_id: int
 ) -> None:
-    data = merged(read_scenario_data(SCENARIOS / "csad_calm.yaml"), {"duration_s": 4.0})
+    # the paper's gains, not CSAD's derived ones: an unsaturated approach (saturated, the QP's
+    # answer moves with its inputs' last bits far more: docs/vessels.md)
+    paper_gains = {"K1": [2.0, 2.0, 2.0], "K2": [7.0, 7.0, 7.0], "K0": [5.0, 5.0, 5.0]}
+    data = merged(
+        read_scenario_data(SCENARIOS / "csad_calm.yaml"), {"duration_s": 4.0, "gains": paper_gains}
+    )
     scn = scenario_from_dict({**data, "failures": [{"at_s": 2.0, "thrusters": ["t4"]}]})
     run = run_graph(scn, "lockstep", tmp_path, domain_id, "/csad", progress=None)
     ref = simulate(scn)

@@ -25,7 +25,11 @@ def test_csad_holds_station_with_six_azimuths_within_their_limits() -> None:
 
 
 def test_an_ensemble_of_csad_runs_is_each_run_alone() -> None:
-    base = load_scenario(SCENARIOS / "csad_calm.yaml").with_timing(duration_s=4.0)
+    data = read_scenario_data(SCENARIOS / "csad_calm.yaml")
+    paper_gains = {"K1": [2.0, 2.0, 2.0], "K2": [7.0, 7.0, 7.0], "K0": [5.0, 5.0, 5.0]}
+    base = scenario_from_dict(
+        merged(data, {"duration_s": 4.0, "gains": paper_gains})
+    )  # unsaturated
     members = [
         base.with_params({"plant": {"initial.eta": [0.2 * i, -0.3, 0.05]}}) for i in range(3)
     ]
@@ -51,3 +55,17 @@ def test_a_failure_naming_no_thruster_of_the_vessel_is_refused_by_name() -> None
     data = read_scenario_data(SCENARIOS / "csad_calm.yaml")
     with pytest.raises(ValueError, match=r"unknown: \['bow'\]"):
         scenario_from_dict({**data, "failures": [{"at_s": 5.0, "thrusters": ["bow"]}]})
+
+
+def test_a_full_scale_supply_vessel_holds_station_with_gains_derived_from_it() -> None:
+    scn = load_scenario(SCENARIOS / "osv_calm.yaml")
+    law = scn.controller.config.law
+    np.testing.assert_allclose(np.diag(law.K1), 0.08)  # the full-scale bandwidth
+    np.testing.assert_allclose(law.K2, 0.16 * scn.controller.config.law.model.M)
+    tr = simulate(scn)
+    error = np.linalg.norm(tr.eta[:, :2], axis=1)
+    assert error[0] > 5.0 and error[-1] < 1e-3  # from 5.8 m to within a millimetre
+    limits = np.array([t.max_thrust_N for t in scn.plant.config.thrusters])
+    assert np.all(np.abs(tr.u_applied) <= limits * (1 + 1e-12))
+    ranged = scn.plant.config.thrusters[2].angle_range
+    assert ranged is not None and ranged[1] == np.radians(60.0)
