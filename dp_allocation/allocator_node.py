@@ -75,8 +75,8 @@ class AllocatorNode(DpNode[AllocatorSettings]):
         else:
             angle = np.where(available, angle, [t.line for t in cfg.thrusters])
         self._feedback[stamp] = ThrusterState(thrust, angle, available)
-        for old in sorted(self._feedback)[:-KEEP]:
-            del self._feedback[old]
+        while len(self._feedback) > KEEP:  # the oldest first (they arrive in stamp order)
+            del self._feedback[next(iter(self._feedback))]
         for waiting in sorted(s for s in self._waiting if s <= stamp):
             self._command(waiting, self._waiting.pop(waiting))
 
@@ -97,7 +97,7 @@ class AllocatorNode(DpNode[AllocatorSettings]):
         stamp = stamp_ns(msg)
         if self.settings.thrust_feedback and stamp not in self._feedback:
             if not self._feedback or max(self._feedback) < stamp:
-                self._waiting = {**self._waiting, stamp: tau}  # its feedback is on its way
+                self._waiting[stamp] = tau  # its feedback is on its way
                 return
         self._command(stamp, tau)
 

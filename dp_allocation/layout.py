@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -351,21 +351,38 @@ def _solve(
     if solved is None:  # not solved (never seen; the problem is always feasible): the baseline
         return _from_wish(cfg, tau, wish, now)
     x, iterations = solved
-    thrust, angle = np.zeros(len(cfg.thrusters)), now.angle.astype(float).copy()
+    idle = np.array([w[2] for w in windows])  # an idle azimuth turns towards the wish
+
+    def aim(i: int, direction: float) -> float:
+        low, high, _ = windows[i]
+        return min(max(float(now.angle[i]) + wrap(direction - float(now.angle[i])), low), high)
+
+    return _from_solution(cfg, tau, x, regions, idle, aim, iterations)
+
+
+def _from_solution(
+    cfg: LayoutConfig,
+    tau: FloatArray,
+    x: FloatArray,
+    regions: Sequence[_Region],
+    idle: FloatArray,
+    aim: Callable[[int, float], float],
+    iterations: int = 0,
+) -> LayoutAllocation:
+    """The QP's forces x as thrust and angle per thruster: an azimuth pushing along a direction
+    takes the angle aim(i, direction) (its thrust astern if its region says so); one given no
+    thrust keeps idle[i]."""
+    thrust, angle = np.zeros(len(cfg.thrusters)), idle.astype(float).copy()
     for i, (th, s, region) in enumerate(zip(cfg.thrusters, cfg.slots, regions, strict=True)):
         if not th.rotates:
             thrust[i] = x[s][0]
             continue
         fx, fy = x[s]
         magnitude = math.hypot(fx, fy)
-        low, high, idle_angle = windows[i]
         sign = region.wedge[2] if region.wedge is not None else 1.0
         if magnitude > IDLE * th.max_thrust_N:
-            direction = math.atan2(fy, fx) + (math.pi if sign < 0 else 0.0)
-            angle[i] = min(max(now.angle[i] + wrap(direction - now.angle[i]), low), high)
+            angle[i] = aim(i, math.atan2(fy, fx) + (math.pi if sign < 0 else 0.0))
             thrust[i] = sign * magnitude
-        else:
-            angle[i] = idle_angle
     achieved = thrust_matrix(cfg.thrusters, angle) @ thrust
     slack = tau - achieved
     return LayoutAllocation(thrust, angle, achieved, slack, _short(cfg, slack), iterations)
@@ -412,21 +429,8 @@ def hold(cfg: LayoutConfig, tau: ArrayLike, available: ArrayLike | None = None) 
             best = (cost, x, regions)
     assert best is not None  # zero thrust and all slack is always feasible
     _, x, regions = best
-    thrust = np.zeros(len(cfg.thrusters))
-    angle = np.array([th.line for th in cfg.thrusters])
-    for i, (th, s, region) in enumerate(zip(cfg.thrusters, cfg.slots, regions, strict=True)):
-        if not th.rotates:
-            thrust[i] = x[s][0]
-            continue
-        fx, fy = x[s]
-        sign = region.wedge[2] if region.wedge is not None else 1.0
-        if math.hypot(fx, fy) > IDLE * th.max_thrust_N:
-            direction = math.atan2(fy, fx) + (math.pi if sign < 0 else 0.0)
-            angle[i] = _in_range(th, direction)
-            thrust[i] = sign * math.hypot(fx, fy)
-    achieved = thrust_matrix(cfg.thrusters, angle) @ thrust
-    slack = t - achieved
-    return LayoutAllocation(thrust, angle, achieved, slack, _short(cfg, slack))
+    lines = np.array([th.line for th in cfg.thrusters])
+    return _from_solution(cfg, t, x, regions, lines, lambda i, d: _in_range(cfg.thrusters[i], d))
 
 
 def layout_feasibility(cfg: LayoutConfig, tau_steady: ArrayLike) -> Feasibility:

@@ -322,6 +322,17 @@ def finite_non_negative(name: str, value: Any) -> float:
     return x
 
 
+# The observer's and the controller's: how the paper's conditions on their gains are scaled.
+REFERENCE_SCALE_SPEC = ParamSpec(
+    "gains.reference_scale",
+    1.0,
+    "the vessel's length over CyberShip II's (1.255 m): the paper's conditions on the gains are "
+    "checked Froude-scaled to its model (dp_common/similarity.py); 1: the paper's vessel; a "
+    "vessel of the library sets it",
+    True,
+    1e-3,
+    1e4,
+)
 # Every node rejects input messages stamped further than this from its clock (dp_hil.ros.checks).
 WINDOW_SPEC = ParamSpec(
     "input_stamp_window_s",

@@ -16,6 +16,7 @@ import numpy as np
 from dp_common.arrays import FloatArray
 from dp_common.params import (
     GAP_SPEC,
+    REFERENCE_SCALE_SPEC,
     STRANGER_SPEC,
     WINDOW_SPEC,
     ChainInputs,
@@ -148,16 +149,7 @@ CONTROLLER = NodeContract(
             flat(default_of(PidConfig, "integral_limit")),
             "anti-windup: |Ki z| <= this per DOF [N, N, N m] (the thrusters' reach)",
         ),
-        ParamSpec(
-            "gains.reference_scale",
-            1.0,
-            "the vessel's length over CyberShip II's (1.255 m): the paper's conditions on the "
-            "gains are checked Froude-scaled to its model (dp_common/similarity.py); 1: the "
-            "paper's vessel; a vessel of the library sets it",
-            True,
-            1e-3,
-            1e4,
-        ),
+        REFERENCE_SCALE_SPEC,
         ParamSpec(
             "gains.K1",
             diagonal(default_of(BacksteppingConfig, "K1")),

@@ -12,6 +12,7 @@ import numpy as np
 from dp_common.choices import values
 from dp_common.params import (
     GAP_SPEC,
+    REFERENCE_SCALE_SPEC,
     SENSOR_SPECS,
     STRANGER_SPEC,
     WINDOW_SPEC,
@@ -125,16 +126,7 @@ OBSERVER = NodeContract(
     "observer",
     (
         *vessel_specs("modelled"),
-        ParamSpec(
-            "gains.reference_scale",
-            1.0,
-            "the vessel's length over CyberShip II's (1.255 m): the paper's conditions on the "
-            "gains are checked Froude-scaled to its model (dp_common/similarity.py); 1: the "
-            "paper's vessel; a vessel of the library sets it",
-            True,
-            1e-3,
-            1e4,
-        ),
+        REFERENCE_SCALE_SPEC,
         ParamSpec(
             "gains.K0",
             diagonal(default_of(ObserverConfig, "K0")),

@@ -272,20 +272,15 @@ class PlantNode(DpNode[PlantSettings]):
             self._sensor_twist_pub.publish(sensor_twist_msg(m.nu, m.nu_std, stamp))
 
     def _feedback(self, stamp: int) -> JointState:
-        """thrust/feedback: each working thruster's delivered thrust and angle at t_k."""
-        names = self._cfg.thruster_names
+        """thrust/feedback: each working thruster's delivered thrust and angle at t_k (with
+        thrust_feedback the plant always keeps its thrusters' state: PlantConfig.track)."""
         a = self._state.actuators
-        if a is not None:
-            thrust, angle, failed = a.thrust, a.angle, np.asarray(a.failed, dtype=bool)
-        else:  # instant thrusters: what was applied over the last period, on their lines
-            thrust = self._held
-            angle = np.array([t.line for t in self._cfg.thrusters])
-            now = self._cfg.failed_at(self._k * self._dt)
-            failed = np.zeros(len(names), dtype=bool) if now is None else now
-            if self.settings.failed is not None:
-                failed = np.logical_or(failed, self.settings.failed)
-        working = [i for i in range(len(names)) if not failed[i]]
-        return joint_state_msg([names[i] for i in working], thrust[working], stamp, angle[working])
+        assert a is not None
+        names = self._cfg.thruster_names
+        working = [i for i in range(len(names)) if not a.failed[i]]
+        return joint_state_msg(
+            [names[i] for i in working], a.thrust[working], stamp, a.angle[working]
+        )
 
     def _publish_truth(self) -> None:
         """Sample k for the recorder and the analysis (/clock, truth), after the sensors: the

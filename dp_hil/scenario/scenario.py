@@ -135,12 +135,12 @@ def _thruster_row(item: Any, where: str) -> dict[str, Any]:
     unknown = set(item) - {*THRUSTER_KEYS, "axis"}
     if unknown:
         raise ValueError(f"{where}: unknown keys {sorted(unknown)}")
+    missing = sorted({"name", "x", "y"} - set(item))
+    if missing:
+        raise ValueError(f"{where}: missing keys {missing}")
     kinds = [k for k in ("type", "axis") if k in item]
-    missing = {"name", "x", "y"} - set(item)
-    if missing or len(kinds) != 1:
-        need = sorted(missing) if missing else ["type (or axis: surge / sway)"]
-        raise ValueError(f"{where}: missing keys {need}" if missing or not kinds else (
-            f"{where}: give type or axis, not both"))  # fmt: skip
+    if len(kinds) != 1:
+        raise ValueError(f"{where}: give type (or CyberShip II's axis: surge / sway), once")
     kind = str(item[kinds[0]])
     legacy = LEGACY_AXES.get(kind)  # surge / sway: a fixed thruster at 0, a tunnel at 90 deg
     if legacy is not None:
