@@ -27,6 +27,7 @@ NODE_SCRIPTS = [
     "foxglove = dp_hil.viz.foxglove_node:main",
     "consequence = dp_allocation.consequence_node:main",
     "nmea = dp_plant.nmea_node:main",
+    "sensor_input = dp_observer.input_node:main",
 ]
 COMMAND = "dp-hil = dp_hil.cli:main"
 # pip builds a wheel (PEP 517: bdist_wheel, editable_wheel); colcon runs install or develop

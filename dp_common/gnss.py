@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from datetime import UTC, datetime
 
 import pymap3d
 
+NMEA_PORT = 10110  # NMEA 0183 over UDP, by convention
 # a receiver's 1-sigma range error per fix type, from which HDOP = position std / UERE
 UERE_M = {4: 0.01, 2: 0.5, 1: 3.0}
 
@@ -53,3 +55,12 @@ def fix_quality(position_std_m: float) -> int:
 
 def hdop(position_std_m: float) -> float:
     return max(0.5, min(99.9, position_std_m / UERE_M[fix_quality(position_std_m)]))
+
+
+def parse_epoch(text: str) -> datetime:
+    """An ISO 8601 time (UTC when it names no zone); ValueError naming it otherwise."""
+    try:
+        t = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise ValueError(f"epoch: {text!r} is not an ISO 8601 time") from None
+    return t.replace(tzinfo=UTC) if t.tzinfo is None else t.astimezone(UTC)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from datetime import time
+from datetime import UTC, date, datetime, time
 
 import pynmea2
 
@@ -38,11 +38,41 @@ class Checks:
 @dataclass(frozen=True)
 class Sample:
     """One position and heading sample: t [s] since the first one, north, east [m] and heading
-    [rad] in the datum's local frame with their std (None: no fix this sample)."""
+    [rad] in the datum's local frame with their std (None: no fix this sample), and the UTC time
+    the receiver gives it (None until a sentence with the date, RMC or ZDA, has come)."""
 
     t: float
     eta: tuple[float, float, float] | None
     std: tuple[float, float, float]
+    utc: datetime | None = None
+
+
+@dataclass
+class FixGate:
+    """The checks of a position fix that no single sentence can fail: a jump further than the
+    vessel can move since the last accepted fix (max_speed_mps times the time between them plus
+    5 std), and a receiver repeating its last fix (frozen_after in a row). Counted in counts."""
+
+    checks: Checks
+    counts: dict[str, int]
+    _last: tuple[float, float, float] | None = None  # t, north, east of the last accepted fix
+    _same: int = 0
+
+    def passes(self, t: float, north: float, east: float, std: float) -> bool:
+        if self._last is not None:
+            t0, n0, e0 = self._last
+            reach = self.checks.max_speed_mps * max(t - t0, 0.0) + 5.0 * std
+            if math.hypot(north - n0, east - e0) > reach:
+                self.counts["jump"] += 1
+                return False
+            self._same = self._same + 1 if (north, east) == (n0, e0) else 0
+            # repeats are proof of a frozen receiver only when its stated noise is well above
+            # the sentence's resolution (a still, nearly noise-free fix repeats by rounding)
+            if self._same >= self.checks.frozen_after - 1 and std > 3.0 * RESOLUTION_M:
+                self.counts["frozen"] += 1
+                return False
+        self._last = (t, north, east)
+        return True
 
 
 @dataclass
@@ -54,9 +84,13 @@ class NmeaInput:
     _fix: tuple[float, float, float] | None = None  # north, east, std of the cycle
     _cycle_t: float | None = None
     _pending: bool = False  # a GNSS cycle waiting for its heading
-    _last: tuple[float, float, float] | None = None  # t, north, east of the last accepted fix
-    _same: int = 0
     _t0: float | None = None
+    _time: time | None = None  # the GNSS cycle's time of day
+    _date: date | None = None  # the receiver's date, from RMC or ZDA
+    _gate: FixGate | None = None
+
+    def __post_init__(self) -> None:
+        self._gate = FixGate(self.checks, self.counts)
 
     def feed(self, text: str) -> Sample | None:
         """One sentence; a sample when it completes one (a heading after a GNSS cycle)."""
@@ -81,7 +115,23 @@ class NmeaInput:
                 self._fix = (self._fix[0], self._fix[1], std)
         elif kind == "HDT":
             return self._heading(msg)
+        elif kind in ("RMC", "ZDA"):
+            self._take_date(msg)
         return None
+
+    def _take_date(self, msg: pynmea2.NMEASentence) -> None:
+        try:
+            if msg.sentence_type == "RMC":
+                self._date = msg.datestamp if isinstance(msg.datestamp, date) else self._date
+            else:
+                self._date = date(int(msg.year), int(msg.month), int(msg.day))
+        except (TypeError, ValueError, AttributeError):
+            self.counts["malformed"] += 1
+
+    def _utc(self) -> datetime | None:
+        if self._date is None or self._time is None:
+            return None
+        return datetime.combine(self._date, self._time.replace(tzinfo=None), UTC)
 
     def _gga(self, msg: pynmea2.NMEASentence) -> Sample | None:
         previous = self._flush_without_heading()
@@ -91,6 +141,7 @@ class NmeaInput:
             return previous
         if self._t0 is None:
             self._t0 = t
+        self._time = msg.timestamp
         self._cycle_t = (t - self._t0) % 86400.0  # across midnight
         self._pending = True
         quality = int(msg.gps_qual or 0)
@@ -107,21 +158,8 @@ class NmeaInput:
 
     def _checked(self, north: float, east: float, std: float) -> tuple[float, float, float] | None:
         """The fix, or None when it jumped or froze (counted)."""
-        assert self._cycle_t is not None
-        if self._last is not None:
-            t, n0, e0 = self._last
-            reach = self.checks.max_speed_mps * max(self._cycle_t - t, 0.0) + 5.0 * std
-            if math.hypot(north - n0, east - e0) > reach:
-                self.counts["jump"] += 1
-                return None
-            self._same = self._same + 1 if (north, east) == (n0, e0) else 0
-            # repeats are proof of a frozen receiver only when its stated noise is well above
-            # the sentence's resolution (a still, nearly noise-free fix repeats by rounding)
-            if self._same >= self.checks.frozen_after - 1 and std > 3.0 * RESOLUTION_M:
-                self.counts["frozen"] += 1
-                return None
-        self._last = (self._cycle_t, north, east)
-        return north, east, std
+        assert self._cycle_t is not None and self._gate is not None
+        return (north, east, std) if self._gate.passes(self._cycle_t, north, east, std) else None
 
     def _heading(self, msg: pynmea2.NMEASentence) -> Sample | None:
         if not self._pending or self._cycle_t is None:
@@ -130,13 +168,13 @@ class NmeaInput:
         heading = _number(getattr(msg, "heading", None))
         if heading is None or not math.isfinite(heading):
             self.counts["bad_heading"] += 1
-            return Sample(self._cycle_t, None, self._std(1.0))
+            return Sample(self._cycle_t, None, self._std(1.0), self._utc())
         if self._fix is None:
-            return Sample(self._cycle_t, None, self._std(1.0))
+            return Sample(self._cycle_t, None, self._std(1.0), self._utc())
         north, east, std = self._fix
         self.counts["accepted"] += 1
         psi = math.remainder(math.radians(heading), 2.0 * math.pi)
-        return Sample(self._cycle_t, (north, east, psi), self._std(std))
+        return Sample(self._cycle_t, (north, east, psi), self._std(std), self._utc())
 
     def _flush_without_heading(self) -> Sample | None:
         """A GNSS cycle that got no heading before the next one: a sample without a fix."""
@@ -145,7 +183,7 @@ class NmeaInput:
         self._pending = False
         if self._fix is not None:  # a cycle without a fix sends no heading: nothing lost
             self.counts["bad_heading"] += 1
-        return Sample(self._cycle_t, None, self._std(1.0))
+        return Sample(self._cycle_t, None, self._std(1.0), self._utc())
 
     def _std(self, position: float) -> tuple[float, float, float]:
         return (position, position, self.heading_std_rad)

@@ -1,7 +1,8 @@
 """Observer node: the control computer's navigation. Per stamp, from the sensor sample
-(sensors/pose, and sensors/twist with a velocity sensor) and the thrust: the state estimate
-eta_hat, nu_hat (state/pose, state/twist; `dp_observer.estimator`) and d_hat from nu_hat
-(disturbance/estimate; the paper's observer), all with the sample's stamp.
+(sensors/pose, and sensors/twist with a velocity sensor; with sensor_source sensor_input
+input/pose, the sensor input node's samples from a vessel's equipment) and the thrust: the
+state estimate eta_hat, nu_hat (state/pose, state/twist; `dp_observer.estimator`) and d_hat
+from nu_hat (disturbance/estimate; the paper's observer), all with the sample's stamp.
 
 For stamp k+1 it needs the sensor sample k+1 and the thrust that acted over [t_k, t_k+1]
 (stamped k): from the topic the topic table gives for its thrust_source (thrust/applied: eq 24,
@@ -38,6 +39,7 @@ from dp_hil.ros.node import DpNode
 from dp_hil.ros.process import run_node
 from dp_hil.ros.topics import (
     DISTURBANCE_ESTIMATE,
+    INPUT_POSE,
     POSE,
     SENSOR_POSE,
     SENSOR_TWIST,
@@ -45,7 +47,7 @@ from dp_hil.ros.topics import (
     thrust_source_topic,
 )
 from dp_observer.driver import NavigationTrack, ObserverTrack, navigate, retuned, track
-from dp_observer.params import OBSERVER, ObserverSettings
+from dp_observer.params import OBSERVER, ObserverSettings, SensorSource
 
 # Samples kept while waiting for their partner message (a few seconds at 100 Hz).
 _MAX_PENDING = 1000
@@ -61,8 +63,10 @@ class ObserverNode(DpNode[ObserverSettings]):
         self._pub = self.publisher(DISTURBANCE_ESTIMATE)
         self._pose_pub = self.publisher(POSE)
         self._twist_pub = self.publisher(TWIST)
-        self.subscription(SENSOR_POSE, self._on_sensor_pose, on_invalid=self._no_pose)
-        inputs = [SENSOR_POSE, self._thrust_topic]
+        pose = SENSOR_POSE if self.settings.sensor_source == SensorSource.PLANT else INPUT_POSE
+        self.subscription(pose, self._on_sensor_pose, on_invalid=self._no_pose)
+        self._pose_topic = pose
+        inputs = [pose, self._thrust_topic]
         if self.settings.velocity:
             self.subscription(SENSOR_TWIST, self._on_sensor_twist, on_invalid=self._no_velocity)
             inputs.append(SENSOR_TWIST)
@@ -94,7 +98,7 @@ class ObserverNode(DpNode[ObserverSettings]):
         return self.active and (self._last_stamp is None or stamp > self._last_stamp)
 
     def _on_sensor_pose(self, msg: PoseWithCovarianceStamped) -> None:
-        self.mark_input(SENSOR_POSE)
+        self.mark_input(self._pose_topic)
         stamp = stamp_ns(msg)
         if self._fresh(stamp):
             self._poses[stamp] = eta_from_sensor_pose(msg)

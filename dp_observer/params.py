@@ -43,6 +43,13 @@ class ThrustSource(StrEnum):
 THRUST_SOURCES = values(ThrustSource)
 
 
+# Where the position/heading samples come from: the plant's sensor model (sensors/pose), or the
+# sensor input node reading a real vessel's equipment (NMEA 0183, NavSatFix + Imu, Odometry).
+class SensorSource(StrEnum):
+    PLANT = "plant"
+    SENSOR_INPUT = "sensor_input"
+
+
 @dataclass(frozen=True, eq=False)
 class ObserverSettings(ChainInputs):
     config: ObserverConfig | None  # None: disabled, d_hat = 0
@@ -51,6 +58,7 @@ class ObserverSettings(ChainInputs):
     velocity: bool  # a velocity measurement comes on sensors/twist
     rate_hz: float  # the plant's rate: the sensor schedule; the node checks the stamps by it
     max_gap_periods: int = 10  # samples further apart are a gap: the estimators restart
+    sensor_source: SensorSource = SensorSource.PLANT
 
 
 # estimator field -> (parameter after "estimator.", description)
@@ -118,6 +126,7 @@ def build(v: Mapping[str, Any]) -> ObserverSettings:
         bool(v["sensors.velocity"]),
         positive("rate_hz", v["rate_hz"]),
         int(v["max_gap_periods"]),
+        SensorSource(v["sensor_source"]),
         **chain_inputs(v),
     )
 
@@ -143,6 +152,13 @@ OBSERVER = NodeContract(
             "applied: B tau_p from thrust/applied (eq 24); allocated: B u from thrust/allocated"
             " (eq 24 without a thrust measurement); commanded: control/wrench (eq 8)",
             choices=THRUST_SOURCES,
+        ),
+        ParamSpec(
+            "sensor_source",
+            "plant",
+            "plant: sensors/pose, the plant's sensor model; sensor_input: input/pose, the sensor "
+            "input node's samples from a vessel's equipment (NMEA 0183, NavSatFix + Imu)",
+            choices=values(SensorSource),
         ),
         ParamSpec(
             "rate_hz",

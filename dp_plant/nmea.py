@@ -146,12 +146,3 @@ def utc(epoch: datetime, stamp_ns: int) -> datetime:
     if stamp_ns >= WALL_CLOCK_NS:
         return datetime.fromtimestamp(0, UTC) + timedelta(microseconds=stamp_ns // 1000)
     return epoch + timedelta(microseconds=stamp_ns // 1000)
-
-
-def parse_epoch(text: str) -> datetime:
-    """An ISO 8601 time (UTC when it names no zone); ValueError naming it otherwise."""
-    try:
-        t = datetime.fromisoformat(text.replace("Z", "+00:00"))
-    except ValueError:
-        raise ValueError(f"epoch: {text!r} is not an ISO 8601 time") from None
-    return t.replace(tzinfo=UTC) if t.tzinfo is None else t.astimezone(UTC)

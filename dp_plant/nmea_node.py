@@ -17,7 +17,9 @@ Not a managed node and not in the loop: its readers are best-effort and volatile
 host (127.0.0.1), port (10110), split_ports (false), pty (false), pty_link (""),
 datum.lat_deg / lon_deg / height_m (the local frame's origin, WGS-84), epoch (the UTC time of
 stamp 0 of a simulated clock, lockstep, ISO 8601; "": the node's start; a realtime run's stamps
-are the wall clock's UTC already), rate_hz and sensors.rate_hz (as the plant's).
+are the wall clock's UTC already), navsat (false: also publish each sample as a real vessel's
+ROS drivers do, sensor_msgs/NavSatFix on gnss/fix and sensor_msgs/Imu on imu/data), rate_hz and
+sensors.rate_hz (as the plant's).
 """
 
 from __future__ import annotations
@@ -36,25 +38,34 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState, NavSatFix, NavSatStatus
 
-from dp_common.frames import quaternion_to_yaw
-from dp_common.gnss import Datum
+from dp_common.frames import quaternion_to_yaw, yaw_to_quaternion
+from dp_common.gnss import NMEA_PORT, Datum, parse_epoch
 from dp_hil.ros.conversions import NO_DATA, ns_to_time, stamp_ns
 from dp_hil.ros.process import run_unmanaged
 from dp_hil.ros.qos import volatile
-from dp_hil.ros.topics import NMEA_SENTENCES, SENSOR_POSE, TRUTH_ENVIRONMENT, TRUTH_ODOMETRY
+from dp_hil.ros.topics import (
+    GNSS_FIX,
+    IMU,
+    NMEA_SENTENCES,
+    SENSOR_POSE,
+    TRUTH_ENVIRONMENT,
+    TRUTH_ODOMETRY,
+)
 from dp_plant.nmea import (
     heading_sentences,
-    parse_epoch,
     position_sentences,
     utc,
     wind_sentence,
 )
 
-DEFAULT_PORT = 10110  # NMEA 0183 over UDP, by convention
 SENTENCES_QOS = volatile(200, reliable=True)  # the recorder must get every one
 LISTEN_QOS = volatile(200)
+# the sensor samples themselves reliably: with the control side reading them back (dp-hil run
+# --sensor-input) this node is in the loop, and a best-effort reader loses samples whenever its
+# process falls behind (a lockstep loop would wait for a lost one for ever)
+SAMPLES_QOS = volatile(200, reliable=True)
 
 
 class NmeaNode(Node):
@@ -63,7 +74,8 @@ class NmeaNode(Node):
         p = self._declare()
         self.log: RcutilsLogger = self.get_logger()  # type: ignore[no-untyped-call]
         self.datum = Datum(p["datum.lat_deg"], p["datum.lon_deg"], p["datum.height_m"])
-        self.epoch = parse_epoch(p["epoch"]) if p["epoch"] else datetime.now(UTC)
+        # on a whole second: a simulated stamp on whole centiseconds stays on them in the sentences
+        self.epoch = parse_epoch(p["epoch"]) if p["epoch"] else _this_second()
         rate, sensor_rate = float(p["rate_hz"]), float(p["sensors.rate_hz"])
         if not (rate > 0.0 and 0.0 < sensor_rate <= rate):
             raise ValueError(f"need 0 < sensors.rate_hz ({sensor_rate}) <= rate_hz ({rate})")
@@ -83,6 +95,12 @@ class NmeaNode(Node):
         self.sent = 0
         self.send_errors = 0
         self._record = self.create_publisher(DiagnosticArray, NMEA_SENTENCES, SENTENCES_QOS)
+        self._drivers = None
+        if p["navsat"]:  # the same samples as a real vessel's ROS drivers publish them
+            self._drivers = (
+                self.create_publisher(NavSatFix, GNSS_FIX, SENTENCES_QOS),
+                self.create_publisher(Imu, IMU, SENTENCES_QOS),
+            )
         # the truth by stamp, so a sensor sample meets its own sample's motion and wind even
         # when this node runs behind the loop
         self._odometry: dict[int, Odometry] = {}
@@ -91,7 +109,7 @@ class NmeaNode(Node):
         self._pending: PoseWithCovarianceStamped | None = None  # a sample awaiting its truth
         self._subs = [
             self.create_subscription(
-                PoseWithCovarianceStamped, SENSOR_POSE, self._on_sensor, LISTEN_QOS
+                PoseWithCovarianceStamped, SENSOR_POSE, self._on_sensor, SAMPLES_QOS
             ),
             self.create_subscription(Odometry, TRUTH_ODOMETRY, self._on_odometry, LISTEN_QOS),
             self.create_subscription(
@@ -106,7 +124,7 @@ class NmeaNode(Node):
     def _declare(self) -> dict[str, Any]:
         defaults: dict[str, Any] = {
             "host": "127.0.0.1",
-            "port": DEFAULT_PORT,
+            "port": NMEA_PORT,
             "split_ports": False,
             "pty": False,
             "pty_link": "",
@@ -114,6 +132,7 @@ class NmeaNode(Node):
             "datum.lon_deg": Datum().lon_deg,
             "datum.height_m": Datum().height_m,
             "epoch": "",
+            "navsat": False,
             "rate_hz": 100.0,
             "sensors.rate_hz": 100.0,
         }
@@ -187,16 +206,25 @@ class NmeaNode(Node):
         velocity, rate = self._velocity_ne(stamp)
         if msg.pose.covariance[0] == NO_DATA:  # a dropout: what a receiver without a fix sends
             self._send("gnss", position_sentences(t, self.datum, None, None, 0.0, velocity), stamp)
+            self._publish_drivers(msg, rate)
             return
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         psi = quaternion_to_yaw(q.x, q.y, q.z, q.w)
         std = math.sqrt(max(msg.pose.covariance[0], 0.0))
+        self._publish_drivers(msg, rate)
         self._send("gnss", position_sentences(t, self.datum, p.x, p.y, std, velocity), stamp)
         self._send("gyro", heading_sentences(psi, rate), stamp)
         wind = _at(self._wind, stamp)
         if wind is not None:
             speed, towards = wind
             self._send("wind", [wind_sentence(speed, towards, velocity, psi)], stamp)
+
+    def _publish_drivers(self, msg: PoseWithCovarianceStamped, rate: float) -> None:
+        if self._drivers is not None:
+            fix, imu = driver_messages(self.datum, msg, rate)
+            self._drivers[0].publish(fix)
+            if imu is not None:
+                self._drivers[1].publish(imu)
 
     def _send(self, device: str, sentences: Sequence[str], stamp: int) -> None:
         record = DiagnosticArray(
@@ -222,6 +250,43 @@ class NmeaNode(Node):
         if self.pty is not None:
             os.close(self.pty)
             os.close(self._slave)
+
+
+def driver_messages(
+    datum: Datum, msg: PoseWithCovarianceStamped, rate: float
+) -> tuple[NavSatFix, Imu | None]:
+    """A sensor sample as a GNSS receiver's and a gyro's ROS drivers publish it: NavSatFix (no
+    fix: STATUS_NO_FIX, NaN position) and Imu (REP-145: the body's FLU orientation in ENU,
+    yaw = pi/2 - psi, the yaw rate about up, -r; no acceleration: covariance[0] = -1), both
+    stamped with the sample; no Imu in a dropout (the sensor model drops the whole sample)."""
+    fix = NavSatFix(header=msg.header)
+    fix.header.frame_id = "gnss"
+    fix.status.service = NavSatStatus.SERVICE_GPS
+    if msg.pose.covariance[0] == NO_DATA:
+        fix.status.status = NavSatStatus.STATUS_NO_FIX
+        fix.latitude = fix.longitude = fix.altitude = math.nan
+        return fix, None
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    psi = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+    fix.status.status = NavSatStatus.STATUS_FIX
+    fix.latitude, fix.longitude = datum.geodetic(p.x, p.y)
+    fix.altitude = datum.height_m
+    variance = max(msg.pose.covariance[0], 0.0)
+    fix.position_covariance = [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, 4.0 * variance]
+    fix.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
+    imu = Imu(header=msg.header)
+    imu.header.frame_id = "imu_link"
+    x, y, z, w = yaw_to_quaternion(math.remainder(0.5 * math.pi - psi, 2.0 * math.pi))
+    imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = x, y, z, w
+    yaw_var = max(msg.pose.covariance[35], 0.0)
+    imu.orientation_covariance = [1e-6, 0.0, 0.0, 0.0, 1e-6, 0.0, 0.0, 0.0, yaw_var]
+    imu.angular_velocity.z = -rate
+    imu.linear_acceleration_covariance[0] = -1.0
+    return fix, imu
+
+
+def _this_second() -> datetime:
+    return datetime.now(UTC).replace(microsecond=0)
 
 
 KEPT = 400  # samples of truth kept by stamp (4 s at 100 Hz)

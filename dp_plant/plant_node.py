@@ -98,6 +98,7 @@ from dp_plant.supervision import (
     Schedule,
     SentSamples,
     drift_ns,
+    on_centiseconds,
 )
 
 MAX_CATCH_UP_S = 10.0  # a longer stall of the plant moves its schedule instead
@@ -160,9 +161,14 @@ class PlantNode(DpNode[PlantSettings]):
         self._clock_pub: Publisher | None = None
 
     def table_publications(self) -> list[tuple[Any, int]]:
-        """The table's readers of each plant topic, plus the recorder when asked to wait for it."""
+        """The table's readers of each plant topic, plus the recorder when asked to wait for it.
+        The sensors always have one: the observer, or (its sensor_source sensor_input, which
+        the plant cannot know) the NMEA output that carries them to the control side."""
         extra = int(self.settings.wait_for_recorder)
-        return [(topic, readers + extra) for topic, readers in super().table_publications()]
+        return [
+            (topic, (max(readers, 1) if topic.name == SENSOR_POSE else readers) + extra)
+            for topic, readers in super().table_publications()
+        ]
 
     # --- lifecycle ---------------------------------------------------------------------
     def configure(self) -> None:
@@ -215,8 +221,10 @@ class PlantNode(DpNode[PlantSettings]):
     # --- time ---------------------------------------------------------------------------
     def _start(self) -> None:
         self._started = True
-        # Lockstep time starts at 0 (it is /clock); realtime stamps are wall time.
-        self._epoch_ns = 0 if self._lockstep else self.wall_ns()
+        # Lockstep time starts at 0 (it is /clock); realtime stamps are wall time, on whole
+        # centiseconds (a rate whose period is too, 100 or 50 Hz, keeps every stamp on them:
+        # the resolution of NMEA 0183 time, from which the control side recovers the stamp)
+        self._epoch_ns = 0 if self._lockstep else on_centiseconds(self.wall_ns())
         self.log.info(
             f"starting: {self.settings.mode}, {self.settings.rate_hz:g} Hz, "
             f"{'until stopped' if self._last_k is None else f'{self._last_k} steps'}"
@@ -242,6 +250,7 @@ class PlantNode(DpNode[PlantSettings]):
         """Stamps continue from the wall clock (realtime): sample k's formula gives the wall
         time now, so the next sample goes out stamped with the time it is sent."""
         drift = self.wall_ns() - self._stamp(self._k) if drift is None else drift
+        drift = on_centiseconds(drift)
         if drift == 0:
             return
         self._epoch_ns += drift

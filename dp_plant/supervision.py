@@ -135,6 +135,14 @@ class SentSamples:
         return self.sent.get(stamp)
 
 
+CENTISECOND_NS = 10_000_000
+
+
+def on_centiseconds(ns: int) -> int:
+    """ns down to a whole centisecond (the time resolution of NMEA 0183 sentences)."""
+    return ns - ns % CENTISECOND_NS
+
+
 def drift_ns(wall_ns: int, scheduled_ns: int, limit_s: float) -> int:
     """How far the wall clock is from the sample schedule when that exceeds limit_s (a step of
     the clock, or a schedule moved after a long stall), else 0: the stamps re-anchor by it."""

@@ -29,10 +29,10 @@ from typing import Any
 
 import pynmea2
 
-from dp_common.gnss import Datum
+from dp_common.gnss import Datum, parse_epoch
 from dp_hil.graph.launcher import run_graph
 from dp_hil.scenario.scenario import load_scenario
-from dp_plant.nmea import parse_epoch, utc
+from dp_plant.nmea import utc
 
 ROOT = Path(__file__).resolve().parents[1]
 EPOCH = "2026-12-22T12:00:00Z"

@@ -14,7 +14,7 @@ from dp_common.choices import LifecycleFrom, Mode, values
 from dp_hil.cli import options
 from dp_hil.cli.common import FAILED_MARK, load
 from dp_hil.graph.lifecycle_policy import OnDeparture
-from dp_hil.graph.policies import OnDiskFull, OnNodeExit, SensorQos, Split
+from dp_hil.graph.policies import OnDiskFull, OnNodeExit, SensorInput, SensorQos, Split
 
 NAME = "run"
 HELP = "run a scenario through the node graph (one process per node)"
@@ -60,6 +60,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--nmea", type=udp_target, nargs="?", const=("127.0.0.1", 10110), default=None,
         metavar="[HOST:]PORT", help="also send the vessel's sensors as NMEA 0183 over UDP "
         "(GGA, GST, RMC, VTG, ZDA, HDT, ROT, MWV; default 127.0.0.1:10110)",
+    )  # fmt: skip
+    p.add_argument(
+        "--sensor-input", choices=values(SensorInput), default=SensorInput.NATIVE.value,
+        help="what the control side reads the vessel's sensors from: native (the plant's "
+        "sensors/pose), nmea (the NMEA output over UDP, read back by the sensor input node), "
+        "navsat (NavSatFix + Imu as a vessel's ROS drivers publish them)",
     )  # fmt: skip
     options.figures(p)
 
@@ -149,7 +155,7 @@ def main(args: argparse.Namespace) -> int:
             record=not args.no_record, on_node_exit=args.on_node_exit,
             on_disk_full=args.on_disk_full, executor=args.executor, split=args.split,
             link=args.link, sensor_qos=args.sensor_qos, foxglove_port=args.foxglove,
-            consequence_hz=args.consequence, nmea=args.nmea,
+            consequence_hz=args.consequence, nmea=args.nmea, sensor_input=args.sensor_input,
             lifecycle_from=args.lifecycle_from,
             on_lifecycle_departure=args.on_lifecycle_departure,
             secure=_keystore(args.secure, out),

@@ -37,7 +37,7 @@ PERIOD_NS = 10_000_000  # 100 Hz stamps (the chain does not wait for them)
 # the paper scenario's graph: ideal sensors with a velocity sensor, thrust from thrust/applied
 PARAMS: dict[str, dict[str, Any]] = {
     "plant": {"sensors.velocity": True, "mode": Mode.LOCKSTEP},
-    "observer": {"sensors.velocity": True, "thrust_source": "applied"},
+    "observer": {"sensors.velocity": True, "thrust_source": "applied", "sensor_source": "plant"},
     "allocator": {"publish_allocated": False},
 }
 

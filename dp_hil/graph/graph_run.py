@@ -17,7 +17,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -35,10 +35,18 @@ from dp_hil.graph.lifecycle import INACTIVE, LifecycleError, LifecycleSupervisor
 from dp_hil.graph.monitor import RunMonitor
 from dp_hil.graph.netns import Side
 from dp_hil.graph.options import RunOptions
-from dp_hil.graph.policies import Exit, OnDiskFull, SensorQos, on_bag_closed, on_exit
+from dp_hil.graph.policies import (
+    Exit,
+    OnDiskFull,
+    SensorInput,
+    SensorQos,
+    on_bag_closed,
+    on_exit,
+)
 from dp_hil.graph.processes import (
     PROFILE_ENV,
     NodeProcess,
+    free_udp_port,
     ros_environment,
     start_node,
     stop_nodes,
@@ -48,6 +56,8 @@ from dp_hil.ros.process import RT_PRIORITY_ENV, StopFlag
 from dp_hil.ros.roster import CONTROL_SIDE, LOOP, RESPAWNABLE, host_of
 from dp_hil.ros.topics import (
     BY_NAME,
+    GNSS_FIX,
+    IMU,
     NMEA_SENTENCES,
     POSE,
     SENSOR_PATH,
@@ -60,6 +70,7 @@ from dp_hil.scenario.params_file import params_file_data, params_yaml
 from dp_hil.scenario.scenario import Scenario
 from dp_hil.sim.metrics import compute_metrics
 from dp_hil.sim.trajectory import Trajectory
+from dp_plant.supervision import CENTISECOND_NS
 
 # discovery time given to an already running graph before ours is checked against it
 DUPLICATE_SETTLE_S = 0.25
@@ -186,6 +197,9 @@ class GraphRun:
         recorder_overrides = overrides.pop("recorder", {})
         # the optional nodes' own parameters (not the scenario's): applied as they are added
         self.viewer_overrides = {n: overrides.pop(n) for n in VIEWERS if n in overrides}
+        if o.sensor_input != SensorInput.NATIVE:  # the observer reads the input node's samples
+            observer = overrides.get("observer", {})
+            overrides["observer"] = {"sensor_source": "sensor_input", **observer}
         if o.sensor_qos != SensorQos.RELIABLE:  # ROS's qos_overrides of both ends
             for node, end in (("plant", "publisher"), ("observer", "subscription")):
                 qos = sensor_qos_overrides(self.ns, end)
@@ -232,25 +246,48 @@ class GraphRun:
             thrusters = {k: v for k, v in source.items() if k.startswith("thrusters.")}
             node_params["consequence"] = {"rate_hz": o.consequence_hz, **thrusters}
             self.viewers.append("consequence")
-        if o.nmea is not None:  # the vessel's sensors as a real vessel's equipment sends them
-            plant = self.params["plant"]
-            node_params["nmea"] = {
-                "host": o.nmea[0],
-                "port": o.nmea[1],
-                "rate_hz": plant["rate_hz"],
-                "sensors.rate_hz": plant["rate_hz"]  # ideal sensors: every sample
-                if plant.get("sensors.ideal", True) or not plant.get("sensors.rate_hz")
-                else plant["sensors.rate_hz"],
-            }
-            self.viewers.append("nmea")
-            if "recorder" in node_params:  # the sentences as sent go into the bag
-                node_params["recorder"]["topics"].append(absolute(NMEA_SENTENCES, self.ns))
+        self._equipment(node_params)
         for name in self.viewers:
             node_params[name].update(self.viewer_overrides.get(name, {}))
         if o.lifecycle_from != LifecycleFrom.ANY:
             for values in node_params.values():
                 values[LIFECYCLE_FROM] = str(o.lifecycle_from)
         return node_params
+
+    def _equipment(self, node_params: dict[str, dict[str, Any]]) -> None:
+        """The NMEA output (the vessel's sensors as its equipment sends them) and, with
+        sensor_input, the control side's input node reading them back (the loop through them:
+        at every sample, on whole centiseconds, from one epoch)."""
+        o, plant = self.options, self.params["plant"]
+        through = o.sensor_input != SensorInput.NATIVE
+        nmea = o.nmea or (("127.0.0.1", free_udp_port()) if through else None)
+        if nmea is None:
+            return
+        rate = float(plant["rate_hz"])
+        ideal = plant.get("sensors.ideal", True) or not plant.get("sensors.rate_hz")
+        sensors = rate if ideal else float(plant["sensors.rate_hz"])  # ideal: every sample
+        epoch = {"epoch": f"{datetime.now(UTC):%Y-%m-%dT%H:%M:%S}Z"} if o.lockstep else {}
+        navsat = o.sensor_input == SensorInput.NAVSAT
+        node_params["nmea"] = {
+            "host": nmea[0], "port": nmea[1], "rate_hz": rate, "sensors.rate_hz": sensors,
+            "navsat": navsat, **epoch,
+        }  # fmt: skip
+        self.viewers.append("nmea")
+        recorded = [NMEA_SENTENCES, *((GNSS_FIX, IMU) if navsat else ())]
+        if "recorder" in node_params:  # the sentences as sent (and the drivers') into the bag
+            node_params["recorder"]["topics"] += [absolute(t, self.ns) for t in recorded]
+        if not through:
+            return
+        if sensors != rate or round(1e9 / rate) % CENTISECOND_NS:
+            raise RunError(
+                f"--sensor-input {o.sensor_input}: the sensors must sample at the loop's rate "
+                f"(sensors.rate_hz {sensors:g} Hz, rate_hz {rate:g} Hz) and the period be whole "
+                "centiseconds (NMEA's time resolution: 100, 50, 25, 20 or 10 Hz)"
+            )
+        node_params["sensor_input"] = {
+            "source": str(o.sensor_input), "host": nmea[0], "port": nmea[1], **epoch,
+        }  # fmt: skip
+        self.viewers.append("sensor_input")
 
     def _environments(self, security: dict[str, str]) -> None:
         o = self.options

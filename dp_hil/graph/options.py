@@ -13,7 +13,7 @@ from typing import Any
 from dp_common.choices import Executor, LifecycleFrom, Mode
 from dp_hil.graph.lifecycle_policy import OnDeparture
 from dp_hil.graph.link import LinkSpec
-from dp_hil.graph.policies import OnDiskFull, OnNodeExit, SensorQos, Split
+from dp_hil.graph.policies import OnDiskFull, OnNodeExit, SensorInput, SensorQos, Split
 
 MAX_DOMAIN_ID = 232  # Fast DDS's port mapping allows 0..232
 _NAME_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -56,6 +56,7 @@ class RunOptions:
     foxglove_port: int | None = None
     consequence_hz: float | None = None  # also run the consequence analysis at this rate
     nmea: tuple[str, int] | None = None  # also send the sensors as NMEA 0183 to (host, port)
+    sensor_input: SensorInput = SensorInput.NATIVE  # the control side reads the sensors from
     lifecycle_from: LifecycleFrom = LifecycleFrom.ANY
     on_lifecycle_departure: OnDeparture = OnDeparture.RESTORE
     secure: Path | None = None  # a DDS-Security keystore (made there if missing)
@@ -85,6 +86,11 @@ class RunOptions:
             raise ValueError(f"NMEA port must be 1-65533, got {self.nmea[1]}")
         if self.foxglove_port is not None and not 0 <= self.foxglove_port <= 65535:
             raise ValueError(f"foxglove port must be 0-65535, got {self.foxglove_port}")
+        if self.sensor_input != SensorInput.NATIVE and self.split is not None:
+            raise ValueError(
+                "sensor_input nmea/navsat runs on one host only (the NMEA output sends to the "
+                "loopback address); use --split without it"
+            )
         if self.link is not None and self.split is None:
             raise ValueError("a link setting needs split='netns' (--split netns)")
         for name in ("connect_timeout_s", "stall_timeout_s"):
@@ -101,7 +107,10 @@ class RunOptions:
 
 _CHOICES = {
     c.__name__: c
-    for c in (Mode, Executor, LifecycleFrom, OnDeparture, OnDiskFull, OnNodeExit, SensorQos, Split)
+    for c in (
+        Mode, Executor, LifecycleFrom, OnDeparture, OnDiskFull, OnNodeExit, SensorInput,
+        SensorQos, Split,
+    )
 }
 
 

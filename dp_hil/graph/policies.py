@@ -33,6 +33,16 @@ class SensorQos(StrEnum):
     BEST_EFFORT = "best_effort"  # volatile: a lost sample is not repeated
 
 
+class SensorInput(StrEnum):
+    """What the control side reads the vessel's sensors from: the plant's own topic, or the
+    vessel's equipment as a real vessel has it, through the sensor input node (NMEA 0183 over
+    UDP from the NMEA output, or the ROS drivers' NavSatFix + Imu)."""
+
+    NATIVE = "native"
+    NMEA = "nmea"
+    NAVSAT = "navsat"
+
+
 class Split(StrEnum):
     NETNS = "netns"  # the vessel and the control side in two network namespaces
 

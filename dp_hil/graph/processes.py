@@ -6,6 +6,7 @@ from __future__ import annotations
 import ctypes
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -92,6 +93,14 @@ def start_node(
         preexec_fn=die_with_parent if netns is None else in_netns(netns),
     )
     return NodeProcess(name, popen, log_path, log)
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port nothing listens on now (the system's choice: parallel runs never share one)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind((host, 0))
+        port: int = sock.getsockname()[1]
+    return port
 
 
 def die_with_parent() -> None:

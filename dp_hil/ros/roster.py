@@ -65,6 +65,8 @@ ROLES: tuple[Role, ...] = (
     Role("nmea", "dp_plant.nmea_node", None, Host.VESSEL, False, False, False, None),
     Role("consequence", "dp_allocation.consequence_node", None, Host.CONTROL, False, False,
          False, None),
+    Role("sensor_input", "dp_observer.input_node", None, Host.CONTROL, False, False, False,
+         None),
     Role("lifecycle_manager", "dp_hil.graph.lifecycle", None, Host.CONTROL, False, False, False,
          None),
 )  # fmt: skip

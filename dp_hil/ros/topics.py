@@ -43,6 +43,11 @@ DIAGNOSTICS = "/diagnostics"
 # not in the table: the optional NMEA output's record of every sentence it sent
 # (dp_plant/nmea_node.py), recorded when that node runs
 NMEA_SENTENCES = "nmea/sentences"
+# not in the table either: the vessel's sensors as a real vessel's drivers publish them (the NMEA
+# node with navsat)
+GNSS_FIX = "gnss/fix"  # sensor_msgs/NavSatFix
+IMU = "imu/data"  # sensor_msgs/Imu: the heading (orientation) and yaw rate
+INPUT_POSE = "input/pose"  # as sensors/pose, from the sensor input node
 
 
 @dataclass(frozen=True)
@@ -71,14 +76,24 @@ class Topic:
 
 _WRENCH = "geometry_msgs/msg/WrenchStamped"
 _THRUST_FROM = ("observer", "thrust_source")
+_SENSORS_FROM = ("observer", "sensor_source")
 TOPICS: tuple[Topic, ...] = (
     Topic(
         SENSOR_POSE,
         "geometry_msgs/msg/PoseWithCovarianceStamped",
         "plant",
-        (Reader("observer"),),
+        (Reader("observer", (*_SENSORS_FROM, "plant")),),
         "chain",
         1,
+    ),
+    Topic(  # the vessel's sensors as they came from its equipment (dp_observer/input_node.py)
+        INPUT_POSE,
+        "geometry_msgs/msg/PoseWithCovarianceStamped",
+        "sensor_input",
+        (Reader("observer", (*_SENSORS_FROM, "sensor_input")),),
+        "chain",
+        1,
+        when=(*_SENSORS_FROM, "sensor_input"),
     ),
     Topic(
         SENSOR_TWIST,
@@ -225,7 +240,8 @@ TOPICS: tuple[Topic, ...] = (
     ),
 )
 BY_NAME = {t.name: t for t in TOPICS}
-NODES = LOOP  # the nodes that publish chain topics: the plant and the control side (roster)
+# the nodes that publish chain topics: the plant, the control side (roster) and the sensor input
+NODES = (*LOOP, "sensor_input")
 TRUTH_TOPICS = tuple(t.name for t in TOPICS if not t.control_side_may_read)
 
 

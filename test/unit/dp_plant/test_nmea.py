@@ -10,11 +10,10 @@ from datetime import UTC, datetime
 import pynmea2
 import pytest
 
-from dp_common.gnss import Datum
+from dp_common.gnss import Datum, parse_epoch
 from dp_plant.nmea import (
     checksum,
     heading_sentences,
-    parse_epoch,
     position_sentences,
     sentence,
     utc,
