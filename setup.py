@@ -28,6 +28,7 @@ NODE_SCRIPTS = [
     "consequence = dp_allocation.consequence_node:main",
     "nmea = dp_plant.nmea_node:main",
     "sensor_input = dp_observer.input_node:main",
+    "commands_udp = dp_plant.command_udp_node:main",
 ]
 COMMAND = "dp-hil = dp_hil.cli:main"
 # pip builds a wheel (PEP 517: bdist_wheel, editable_wheel); colcon runs install or develop

@@ -1,6 +1,9 @@
 """Allocator node: control/wrench -> thrust/command (JointState effort per thruster [N]; with a
 layout's allocation also position = each thruster's angle [rad]), and thrust/allocated (the
-wrench those commands give: what the thrusters were told).
+wrench those commands give: what the thrusters were told). With command_udp HOST:PORT the
+commands leave as a DP computer that speaks no ROS sends them, the UDP command datagram
+(dp_common/command_datagram.py, seq counting from 0), and the node has no thrust/command
+endpoint.
 
 The paper's allocation (clip, scale, qp: B^-1 and limits) needs only the wrench. A layout's
 (pinv, constrained) starts each sample from where the thrusters are: the plant's thrust/feedback
@@ -9,6 +12,7 @@ out), so wrench k waits for feedback k (or takes the latest before it when that 
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Sequence
 from typing import Any
 
@@ -19,6 +23,7 @@ from sensor_msgs.msg import JointState
 from dp_allocation.allocation import AllocationConfig, allocate
 from dp_allocation.layout import LayoutConfig, ThrusterState, allocate_layout
 from dp_allocation.params import ALLOCATOR, AllocatorSettings
+from dp_common.command_datagram import MAX_SEQ, encode
 from dp_common.params import period_ns
 from dp_hil.ros.conversions import (
     feedback_from_joint_state,
@@ -41,7 +46,14 @@ class AllocatorNode(DpNode[AllocatorSettings]):
         self.cleanup()
 
     def configure(self) -> None:
-        self._pub = self.publisher(THRUST_COMMAND)
+        target = self.settings.command_udp
+        # a DP computer that speaks no ROS: the command datagram, and no thrust/command endpoint
+        # at all (the plant takes that topic from the UDP bridge alone)
+        self._pub = None if target else self.publisher(THRUST_COMMAND)
+        self._udp: socket.socket | None = None
+        if target:
+            self._udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self._seq = 0
         # only for an observer fed what was sent (observer_thrust 'allocated'; it checks its side)
         self._allocated_pub = (
             self.publisher(THRUST_ALLOCATED) if self.settings.publish_allocated else None
@@ -53,6 +65,10 @@ class AllocatorNode(DpNode[AllocatorSettings]):
             self.expect_input(THRUST_FEEDBACK)
 
     def cleanup(self) -> None:
+        udp: socket.socket | None = getattr(self, "_udp", None)
+        if udp is not None:
+            udp.close()
+            self._udp = None
         self._allocated = 0
         self._saturated = 0
         self._bad = 0
@@ -122,9 +138,24 @@ class AllocatorNode(DpNode[AllocatorSettings]):
             return
         self._allocated += 1
         self._saturated += int(saturated)
-        self._pub.publish(joint_state_msg(cfg.thruster_names, thrust, stamp, angle))
+        self._send(cfg.thruster_names, thrust, stamp, angle)
         if self._allocated_pub is not None:
             self._allocated_pub.publish(wrench_msg(achieved, stamp))
+
+    def _send(
+        self, names: Sequence[str], thrust: np.ndarray, stamp: int, angle: np.ndarray | None
+    ) -> None:
+        if self._pub is not None:
+            self._pub.publish(joint_state_msg(names, thrust, stamp, angle))
+            return
+        assert self._udp is not None and self.settings.command_udp is not None
+        angles = None if angle is None else angle.tolist()
+        datagram = encode(self._seq % (MAX_SEQ + 1), names, thrust.tolist(), angles)
+        self._seq += 1
+        try:
+            self._udp.sendto(datagram.encode("ascii"), self.settings.command_udp)
+        except OSError as exc:  # the vessel unreachable: that command lost, the watchdog's
+            self.log.warning(f"command datagram not sent: {exc}")
 
     def health(self) -> tuple[int, str, dict[str, Any]]:
         fraction = self._saturated / self._allocated if self._allocated else 0.0

@@ -33,6 +33,7 @@ class AllocatorSettings(ChainInputs):
     publish_allocated: bool  # B u on thrust/allocated, for an observer fed what was sent
     thrust_feedback: bool = False  # allocate from the plant's thrust/feedback (a layout)
     rate_hz: float = 100.0  # the loop's rate: one period is what an azimuth may turn
+    command_udp: tuple[str, int] | None = None  # send the commands as UDP datagrams there
 
 
 def build(v: Mapping[str, Any]) -> AllocatorSettings:
@@ -51,8 +52,20 @@ def build(v: Mapping[str, Any]) -> AllocatorSettings:
         bool(v["publish_allocated"]),
         feedback,
         positive("rate_hz", v["rate_hz"]),
+        udp_target("command_udp", str(v["command_udp"])),
         **chain_inputs(v),
     )
+
+
+def udp_target(name: str, text: str) -> tuple[str, int] | None:
+    """ "HOST:PORT" (or PORT: the loopback address) as (host, port); "" None; ValueError naming
+    the parameter otherwise."""
+    if not text:
+        return None
+    host, _, port = text.rpartition(":")
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ValueError(f"{name}: expected HOST:PORT with a port 1-65535, got {text!r}")
+    return host or "127.0.0.1", int(port)
 
 
 ALLOCATOR = NodeContract(
@@ -90,6 +103,12 @@ ALLOCATOR = NodeContract(
             True,
             1.0,
             1000.0,
+        ),
+        ParamSpec(
+            "command_udp",
+            "",
+            "HOST:PORT: send each command as the UDP command datagram there instead of on "
+            "thrust/command (dp_common/command_datagram.py; the vessel's commands_udp bridge)",
         ),
         ParamSpec(
             "publish_allocated",

@@ -14,42 +14,44 @@ source (a parameter; the scenario's `sensor_input:` in a graph run):
   (best effort, depth 50: any driver's QoS matches), stamped as the fix.
 - odometry: nav_msgs/Odometry on `odom` (its pose; ENU unless its frame is `*_ned`).
 Each sample goes out at once on `input/pose` (PoseWithCovarianceStamped, the chain's QoS) with
-the covariance it states; a sample refused by the checks (dp_observer/sensor_input.py,
-dp_observer/nmea_input.py) goes out as a sample without a fix (covariance[0] = -1), as the plant's
-dropout does, so the chain never waits for it. /diagnostics `sensor_input` counts what came and
-what was refused, and the age of the samples on arrival (the link's latency).
+the covariance it states. The loop has a sample every period, the sensors one every
+rate_hz / sensors.rate_hz: for a sample between two of theirs the plant's thrust/applied of the
+one before (the thrust over the period that ends at it) says it is due, and it goes out at once
+as a sample without a fix, as the plant's own sensors/pose has it. A sample refused by the
+checks (dp_observer/sensor_input.py, dp_observer/nmea_input.py) goes out as a sample without a
+fix (covariance[0] = -1), as the plant's dropout does, so the chain never waits for it.
+/diagnostics `sensor_input` counts what came and what was refused (WARN naming what was refused
+since the last report).
 
 Not a managed node: it works from its start. Parameters: source (nmea), host (127.0.0.1), port
 (10110), datum.lat_deg / lon_deg / height_m, epoch ("": realtime), max_speed_mps (10),
-frozen_after (5), heading_std_deg (0.1).
+frozen_after (5), heading_std_deg (0.1), rate_hz and sensors.rate_hz (100, 100: the plant's).
 """
 
 from __future__ import annotations
 
 import math
-import select
-import socket
 import sys
-import threading
-import time
-from collections import deque
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseWithCovarianceStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, NavSatFix
 
 from dp_common.gnss import NMEA_PORT, Datum, parse_epoch
+from dp_common.params import period_ns
+from dp_common.validation import samples_per_measurement
 from dp_hil.ros.conversions import sensor_pose_msg, stamp_ns
 from dp_hil.ros.diagnostics import OK, WARN, diagnostics_msg
 from dp_hil.ros.process import run_unmanaged
 from dp_hil.ros.qos import CHAIN_QOS, DIAGNOSTICS_QOS, volatile
-from dp_hil.ros.topics import DIAGNOSTICS, GNSS_FIX, IMU, INPUT_POSE
+from dp_hil.ros.topics import DIAGNOSTICS, GNSS_FIX, IMU, INPUT_POSE, THRUST_APPLIED
+from dp_hil.ros.udp import Address, UdpReceiver
 from dp_observer.nmea_input import Checks, NmeaInput, Sample
 from dp_observer.sensor_input import Eta, RosSensors, Std
 
@@ -58,7 +60,6 @@ ODOMETRY = "odom"
 DRIVER_QOS = volatile(50)  # best effort: matches a reliable or a best-effort driver
 STATUS = "sensor_input"
 UNIX = datetime.fromtimestamp(0, UTC)
-DATAGRAM = 65535
 NOT_REFUSED = ("accepted", "published", "no_fix")
 
 
@@ -78,15 +79,15 @@ class SensorInputNode(Node):
         self.ros = RosSensors(datum, checks, heading_std)
         self.counts = self.nmea.counts if self.source == "nmea" else self.ros.counts
         self.counts.update(published=0, no_date=0, stale=0)
-        self.ages_ms: deque[float] = deque(maxlen=500)
         self.last_stamp: int | None = None
         self._pub = self.create_publisher(PoseWithCovarianceStamped, INPUT_POSE, CHAIN_QOS)
         self._reported: dict[str, int] = {}
         self._diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self._subs: list[Any] = []
-        self._sock: socket.socket | None = None
+        self._udp: UdpReceiver | None = None
         if self.source == "nmea":
-            self._listen(str(p["host"]), int(p["port"]))
+            self._udp = UdpReceiver(str(p["host"]), int(p["port"]), self._on_datagram)
+            self.log.info(f"NMEA 0183 in: {self._udp.address}")
         elif self.source == "navsat":
             self._subs += [
                 self.create_subscription(NavSatFix, GNSS_FIX, self._on_fix, DRIVER_QOS),
@@ -95,6 +96,16 @@ class SensorInputNode(Node):
         else:
             self._subs.append(
                 self.create_subscription(Odometry, ODOMETRY, self._on_odometry, DRIVER_QOS)
+            )
+        rate, sensor_rate = float(p["rate_hz"]), float(p["sensors.rate_hz"])
+        self.every = samples_per_measurement(rate, sensor_rate)
+        self.period_ns = period_ns(rate)
+        self.last_measured: int | None = None  # the stamp of the receiver's last sample
+        if self.every > 1:  # the plant's applied thrust says when its next sample is
+            self._subs.append(
+                self.create_subscription(
+                    WrenchStamped, THRUST_APPLIED, self._on_applied, volatile(200, reliable=True)
+                )
             )
         self._timer = self.create_timer(1.0, self._report)
 
@@ -110,68 +121,28 @@ class SensorInputNode(Node):
             "max_speed_mps": Checks().max_speed_mps,
             "frozen_after": Checks().frozen_after,
             "heading_std_deg": 0.1,
+            "rate_hz": 100.0,
+            "sensors.rate_hz": 100.0,
         }
         return {k: self.declare_parameter(k, v).value for k, v in defaults.items()}
 
-    # --- NMEA over UDP: a thread receives, the executor publishes -----------------------
-    def _listen(self, host: str, port: int) -> None:
-        if not 1 <= port <= 65535:
-            raise ValueError(f"port must be 1-65535, got {port}")
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            sock.bind((host, port))
-        except OSError as exc:
-            sock.close()
-            raise ValueError(f"cannot listen for NMEA on udp://{host}:{port}: {exc}") from None
-        self._sock = sock
-        self._lines: deque[tuple[float, str]] = deque()
-        self._lock = threading.Lock()
-        self._running = True
-        self._wake = self.create_guard_condition(self._on_lines)
-        self._thread = threading.Thread(target=self._receive, name="nmea-udp", daemon=True)
-        self._thread.start()
-        self.log.info(f"NMEA 0183 in: udp://{host}:{port}")
+    # --- NMEA over UDP -----------------------------------------------------------------
+    def _on_datagram(self, received: float, data: bytes, sender: Address) -> None:
+        for line in data.decode("ascii", errors="replace").splitlines():
+            if line.strip():
+                for sample in self.nmea.feed(line):
+                    self._nmea_sample(sample)
 
-    def _receive(self) -> None:
-        sock = self._sock
-        assert sock is not None
-        while self._running:
-            ready, _, _ = select.select([sock], [], [], 0.2)
-            if not ready:
-                continue
-            try:
-                data = sock.recv(DATAGRAM)
-            except OSError:
-                return
-            now = time.time()
-            text = data.decode("ascii", errors="replace")
-            with self._lock:
-                self._lines.extend((now, line) for line in text.splitlines() if line.strip())
-            self._wake.trigger()
-
-    def _on_lines(self) -> None:
-        while True:
-            with self._lock:
-                if not self._lines:
-                    return
-                received, line = self._lines.popleft()
-            sample = self.nmea.feed(line)
-            if sample is not None:
-                self._nmea_sample(sample, received)
-
-    def _nmea_sample(self, sample: Sample, received: float) -> None:
+    def _nmea_sample(self, sample: Sample) -> None:
         if sample.utc is None:
             self.counts["no_date"] += 1  # before the receiver's first date (RMC or ZDA)
             return
         delta = sample.utc - self.epoch
         stamp = (delta.days * 86400 + delta.seconds) * 1_000_000_000 + delta.microseconds * 1000
-        if self.epoch is UNIX:
-            self.ages_ms.append((received - stamp * 1e-9) * 1e3)
         self._publish(stamp, sample.eta, sample.std)
 
     # --- ROS drivers --------------------------------------------------------------------
     def _on_fix(self, msg: NavSatFix) -> None:
-        self._age(msg)
         for sample in self.ros.fix(
             stamp_ns(msg),
             int(msg.status.status),
@@ -190,7 +161,6 @@ class SensorInputNode(Node):
             self._publish(*sample)
 
     def _on_odometry(self, msg: Odometry) -> None:
-        self._age(msg)
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         self._publish(
             *self.ros.odometry(
@@ -202,16 +172,23 @@ class SensorInputNode(Node):
             )
         )
 
-    def _age(self, msg: Any) -> None:
-        if self.epoch is UNIX:
-            self.ages_ms.append((time.time() - stamp_ns(msg) * 1e-9) * 1e3)
+    def _on_applied(self, msg: WrenchStamped) -> None:
+        """The plant integrated [t_k, t_k+1]: sample k+1 is next. Between the sensors' samples
+        it is a sample without a fix, at once (the receiver sends nothing for it); on their
+        schedule the receiver's own sample is awaited."""
+        following = stamp_ns(msg) + self.period_ns
+        last = self.last_measured
+        if last is not None and (following - last) % (self.every * self.period_ns):
+            self._publish(following, None, (1.0, 1.0, 1.0), measured=False)
 
     # --- out ----------------------------------------------------------------------------
-    def _publish(self, stamp: int, eta: Eta | None, std: Std) -> None:
+    def _publish(self, stamp: int, eta: Eta | None, std: Std, measured: bool = True) -> None:
         if self.last_stamp is not None and stamp <= self.last_stamp:
             self.counts["stale"] += 1  # a repeated or older sample: the chain moves forward
             return
         self.last_stamp = stamp
+        if measured:
+            self.last_measured = stamp
         self._pub.publish(sensor_pose_msg(eta, std, stamp))
         self.counts["published"] += 1
 
@@ -224,25 +201,19 @@ class SensorInputNode(Node):
             if k not in NOT_REFUSED and v > self._reported.get(k, 0)
         }
         self._reported = dict(self.counts)
-        values: dict[str, Any] = {"source": self.source, **self.counts}
-        if self.ages_ms:
-            ages = sorted(self.ages_ms)
-            values["age_ms_median"] = f"{ages[len(ages) // 2]:.2f}"
-            values["age_ms_max"] = f"{ages[-1]:.2f}"
+        values: dict[str, Any] = {"source": self.source, **self.counts}  # (only ints)
         refused = ", ".join(f"{n} {k}" for k, n in new.items())
         level, text = (WARN, f"refused: {refused}") if new else (OK, "inputs fine")
         self._diag.publish(diagnostics_msg(self, level, STATUS, text, values))
 
     def close(self) -> None:
         self._report()
-        if self._sock is not None:
-            self._running = False
-            self._thread.join(timeout=1.0)
-            self._sock.close()
+        if self._udp is not None:
+            self._udp.close()
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_unmanaged("sensor_input", SensorInputNode, args)
+    return run_unmanaged("sensor_input", SensorInputNode, args, in_loop=True)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from datetime import UTC, date, datetime, time
+from datetime import UTC, date, datetime, time, timedelta
 
 import pynmea2
 
@@ -92,32 +92,34 @@ class NmeaInput:
     def __post_init__(self) -> None:
         self._gate = FixGate(self.checks, self.counts)
 
-    def feed(self, text: str) -> Sample | None:
-        """One sentence; a sample when it completes one (a heading after a GNSS cycle)."""
+    def feed(self, text: str) -> list[Sample]:
+        """One sentence; the samples it completes: a fix's once its heading (HDT) follows the
+        GNSS cycle, a cycle without a fix at once (it needs no heading), and a cycle whose
+        heading never came when the next one begins (a sample without a fix)."""
         line = text.strip()
         if not (line.startswith(("$", "!")) and len(line) > 3 and line[-3] == "*"):
             self.counts["malformed"] += 1  # not a sentence: no talker, no checksum field
-            return None
+            return []
         try:
             msg = pynmea2.parse(line, check=True)
         except pynmea2.ChecksumError:
             self.counts["checksum"] += 1
-            return None
+            return []
         except (pynmea2.ParseError, ValueError, AttributeError, TypeError):
             self.counts["malformed"] += 1
-            return None
+            return []
         kind = getattr(msg, "sentence_type", "")
         if kind == "GGA":
             return self._gga(msg)
         if kind == "GST" and self._fix is not None:
             std = _number(getattr(msg, "std_dev_latitude", None))
-            if std is not None and std > 0.0:
+            if std is not None and std >= 0.0:  # 0: a noise-free sensor says so
                 self._fix = (self._fix[0], self._fix[1], std)
         elif kind == "HDT":
             return self._heading(msg)
         elif kind in ("RMC", "ZDA"):
             self._take_date(msg)
-        return None
+        return []
 
     def _take_date(self, msg: pynmea2.NMEASentence) -> None:
         try:
@@ -133,7 +135,7 @@ class NmeaInput:
             return None
         return datetime.combine(self._date, self._time.replace(tzinfo=None), UTC)
 
-    def _gga(self, msg: pynmea2.NMEASentence) -> Sample | None:
+    def _gga(self, msg: pynmea2.NMEASentence) -> list[Sample]:
         previous = self._flush_without_heading()
         t = _seconds(msg.timestamp)
         if t is None:
@@ -141,6 +143,9 @@ class NmeaInput:
             return previous
         if self._t0 is None:
             self._t0 = t
+        earlier = _seconds(self._time)
+        if self._date is not None and earlier is not None and t < earlier - 43200.0:
+            self._date += timedelta(days=1)  # past midnight before this cycle's date came
         self._time = msg.timestamp
         self._cycle_t = (t - self._t0) % 86400.0  # across midnight
         self._pending = True
@@ -149,11 +154,12 @@ class NmeaInput:
         if quality == 0 or lat is None or lon is None:
             self.counts["no_fix"] += 1
             self._fix = None
-            return previous
+            self._pending = False  # a cycle without a fix: its sample is complete now
+            return [*previous, Sample(self._cycle_t, None, self._std(1.0), self._utc())]
         north, east = self.datum.local(lat, lon)
         hdop = _number(msg.horizontal_dil)
         std = hdop * UERE_M.get(quality, UERE_M[1]) if hdop else self.checks.default_std_m
-        self._fix = self._checked(north, east, std)
+        self._fix = (north, east, std)  # checked once the cycle is complete (GST's std known)
         return previous
 
     def _checked(self, north: float, east: float, std: float) -> tuple[float, float, float] | None:
@@ -161,29 +167,30 @@ class NmeaInput:
         assert self._cycle_t is not None and self._gate is not None
         return (north, east, std) if self._gate.passes(self._cycle_t, north, east, std) else None
 
-    def _heading(self, msg: pynmea2.NMEASentence) -> Sample | None:
+    def _heading(self, msg: pynmea2.NMEASentence) -> list[Sample]:
         if not self._pending or self._cycle_t is None:
-            return None  # a heading without its GNSS cycle: the next cycle brings one
+            return []  # a heading without its GNSS cycle: the next cycle brings one
         self._pending = False
         heading = _number(getattr(msg, "heading", None))
         if heading is None or not math.isfinite(heading):
             self.counts["bad_heading"] += 1
-            return Sample(self._cycle_t, None, self._std(1.0), self._utc())
-        if self._fix is None:
-            return Sample(self._cycle_t, None, self._std(1.0), self._utc())
-        north, east, std = self._fix
+            return [Sample(self._cycle_t, None, self._std(1.0), self._utc())]
+        fix = None if self._fix is None else self._checked(*self._fix)
+        if fix is None:
+            return [Sample(self._cycle_t, None, self._std(1.0), self._utc())]
+        north, east, std = fix
         self.counts["accepted"] += 1
         psi = math.remainder(math.radians(heading), 2.0 * math.pi)
-        return Sample(self._cycle_t, (north, east, psi), self._std(std), self._utc())
+        return [Sample(self._cycle_t, (north, east, psi), self._std(std), self._utc())]
 
-    def _flush_without_heading(self) -> Sample | None:
-        """A GNSS cycle that got no heading before the next one: a sample without a fix."""
+    def _flush_without_heading(self) -> list[Sample]:
+        """A GNSS cycle with a fix that got no heading before the next one: a sample without a
+        fix, counted."""
         if not self._pending or self._cycle_t is None:
-            return None
+            return []
         self._pending = False
-        if self._fix is not None:  # a cycle without a fix sends no heading: nothing lost
-            self.counts["bad_heading"] += 1
-        return Sample(self._cycle_t, None, self._std(1.0), self._utc())
+        self.counts["bad_heading"] += 1
+        return [Sample(self._cycle_t, None, self._std(1.0), self._utc())]
 
     def _std(self, position: float) -> tuple[float, float, float]:
         return (position, position, self.heading_std_rad)
@@ -210,5 +217,5 @@ def read_log(
     """Every sample of a sentence log (one sentence a line, as `nc -ul` or the bag's
     nmea/sentences give it), and what was refused."""
     reader = NmeaInput(datum, checks)
-    samples = [s for line in lines if line.strip() for s in [reader.feed(line)] if s is not None]
+    samples = [s for line in lines if line.strip() for s in reader.feed(line)]
     return samples, dict(reader.counts)

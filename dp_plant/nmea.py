@@ -18,21 +18,11 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 
 from dp_common.gnss import Datum, fix_quality, hdop
+from dp_common.nmea0183 import checksum, sentence
+
+__all__ = ["checksum", "sentence"]  # the framing, from dp_common.nmea0183
 
 KNOTS_PER_MPS = 3600.0 / 1852.0
-
-
-def checksum(body: str) -> str:
-    """The XOR of the characters between '$' and '*', two hex digits."""
-    value = 0
-    for ch in body:
-        value ^= ord(ch)
-    return f"{value:02X}"
-
-
-def sentence(talker: str, kind: str, fields: list[str]) -> str:
-    body = ",".join([talker + kind, *fields])
-    return f"${body}*{checksum(body)}\r\n"
 
 
 def _lat(lat: float) -> list[str]:

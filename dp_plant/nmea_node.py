@@ -185,16 +185,17 @@ class NmeaNode(Node):
         self._last_sample_ns = stamp
         self._flush()  # a sample still waiting for its truth goes with what there is
         self._pending = msg
-        if stamp in self._odometry and (stamp in self._wind or not self._wind):
+        if stamp in self._odometry:
             self._flush()
 
     def _on_truth(self, stamp: int) -> None:
-        """A truth message came: the waiting sample goes once its own motion and wind are in."""
+        """A truth message came: the waiting sample goes once its own motion is in (the wind is
+        the one over the period that ended at it: the environment is stamped with the period's
+        start, and the next period waits for this sample's command)."""
         if self._pending is None:
             return
         waiting = stamp_ns(self._pending)
-        complete = waiting in self._odometry and (waiting in self._wind or not self._wind)
-        if complete or stamp > waiting:  # a later sample's truth: its own will not come
+        if waiting in self._odometry or stamp > waiting:  # later truth: its own will not come
             self._flush()
 
     def _flush(self) -> None:
@@ -235,15 +236,14 @@ class NmeaNode(Node):
         )
         record.header.stamp = ns_to_time(stamp)
         self._record.publish(record)
-        for text in sentences:
-            data = text.encode("ascii")
-            try:
-                self.sock.sendto(data, (self.host, self.targets[device]))
-                if self.pty is not None:
-                    os.write(self.pty, data)
-                self.sent += 1
-            except (BlockingIOError, OSError):
-                self.send_errors += 1  # a full pty or an unreachable host: that sentence lost
+        data = "".join(sentences).encode("ascii")  # a device's sentences of one sample: one
+        try:  # datagram, as NMEA-over-UDP equipment sends them
+            self.sock.sendto(data, (self.host, self.targets[device]))
+            if self.pty is not None:
+                os.write(self.pty, data)
+            self.sent += len(sentences)
+        except (BlockingIOError, OSError):
+            self.send_errors += 1  # a full pty or an unreachable host: those sentences lost
 
     def close(self) -> None:  # a sample still waiting for its truth at the end is not sent
         self.sock.close()
@@ -307,7 +307,7 @@ def _at(store: dict[int, Any], stamp: int) -> Any:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_unmanaged("nmea", NmeaNode, args)
+    return run_unmanaged("nmea", NmeaNode, args, in_loop=True)
 
 
 if __name__ == "__main__":

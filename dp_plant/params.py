@@ -58,6 +58,16 @@ class SensorFault(StrEnum):
     FUTURE_STAMP = "future_stamp"
 
 
+class CommandTiming(StrEnum):
+    """Which thrust command a period applies: the one for its own sample (the chain's answer,
+    matched by stamp), or (realtime) the latest valid one received before its end, whatever its
+    stamp: a DP computer on its own clock, through the UDP command datagram."""
+
+    SAMPLE = "sample"
+    LATEST = "latest"
+
+
+COMMAND_SOURCES = ("allocator", "commands_udp")
 MODES = values(Mode)
 TIMEOUT_ACTIONS = values(TimeoutAction)
 SENSOR_FAULTS = values(SensorFault)
@@ -80,6 +90,8 @@ class PlantSettings(ChainInputs):
     inject_sensor_fault: SensorFault = SensorFault.NONE  # fault injection on sensors/pose
     failed: FloatArray | None = None  # failed_thrusters as a mask (None: every one works)
     thrust_feedback: bool = False  # publish thrust/feedback every sample
+    command_source: str = "allocator"  # the one node thrust/command may come from
+    command_timing: CommandTiming = CommandTiming.SAMPLE
     wait_for_recorder: bool = False  # activation waits for a recorder on every plant topic
     plausible: Plausible = field(default_factory=Plausible)  # beyond it: a failed run
 
@@ -139,6 +151,13 @@ def failed_mask(names: Sequence[str], thrusters: Sequence[str]) -> FloatArray | 
     return np.array([t in lost for t in thrusters]) if lost else None
 
 
+def _timing(v: Mapping[str, Any]) -> CommandTiming:
+    timing = CommandTiming(v["command_timing"])
+    if timing == CommandTiming.LATEST and v["mode"] == Mode.LOCKSTEP:
+        raise ValueError("command_timing latest needs mode realtime (lockstep steps per command)")
+    return timing
+
+
 def build(v: Mapping[str, Any]) -> PlantSettings:
     model = vessel_model(v)
     d = plausible_load("disturbance.d", vector("disturbance.d", v["disturbance.d"], 3), model)
@@ -172,6 +191,8 @@ def build(v: Mapping[str, Any]) -> PlantSettings:
         inject_sensor_fault=SensorFault(v["inject_sensor_fault"]),
         failed=failed_mask(v["failed_thrusters"], [str(n) for n in v["thrusters.names"]]),
         thrust_feedback=bool(v["thrust_feedback"]),
+        command_source=str(v["command_source"]),
+        command_timing=_timing(v),
         wait_for_recorder=bool(v["wait_for_recorder"]),
         **chain_inputs(v),
         plausible=Plausible(**{k: float(v[f"plausible.{k}"]) for k in _PLAUSIBLE}),
@@ -347,6 +368,20 @@ PLANT = NodeContract(
             choices=TIMEOUT_ACTIONS,
         ),
         STRANGER_SPEC,
+        ParamSpec(
+            "command_source",
+            "allocator",
+            "the one node of this namespace thrust/command may come from: the allocator, or "
+            "commands_udp (a DP computer's UDP command datagrams, dp_plant/command_udp_node.py)",
+            choices=COMMAND_SOURCES,
+        ),
+        ParamSpec(
+            "command_timing",
+            "sample",
+            "sample: a period applies the command for its own sample (by stamp); latest "
+            "(realtime): the latest valid command received before its end, whatever its stamp",
+            choices=values(CommandTiming),
+        ),
         ParamSpec(
             "thrust_feedback",
             False,

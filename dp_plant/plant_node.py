@@ -24,10 +24,14 @@ what it applied (thrust/applied, B tau_p), the true disturbance and the environm
   the cause; the first valid command ends it (logged with the number of periods lost).
 - lockstep: step k is integrated when the command for k arrives; a command missing for
   lockstep_timeout_s is reported (log + /diagnostics) and the plant keeps waiting.
+- command_timing latest (realtime; a DP computer on its own clock, through the UDP command
+  datagram): a period applies the latest valid command received before its tick, whatever its
+  stamp; a period without one is a deadline miss as above (held, then the watchdog).
 - one source per command path (dp_hil.ros.sources): the only publisher thrust/command may have is
-  this namespace's allocator node. Any other (a stranger on the domain, a second endpoint) is an
-  ERROR naming its node and endpoint GID; with stranger_action safe (default) every command is
-  ignored while it is there (the watchdog's safe state), so none of its commands is applied.
+  this namespace's allocator node (or, command_source commands_udp, the UDP command bridge).
+  Any other (a stranger on the domain, a second endpoint) is an ERROR naming its node and
+  endpoint GID; with stranger_action safe (default) every command is ignored while it is there
+  (the watchdog's safe state), so none of its commands is applied.
 - deactivate (safe state): the thrusters go to zero. The period in progress is completed with
   zero thrust (realtime: at its tick, so within one period; lockstep: at once), its
   thrust/applied says so, and the loop pauses until the next activation.
@@ -87,7 +91,7 @@ from dp_hil.ros.topics import (
     TRUTH_TWIST,
 )
 from dp_plant.environment import PART_NAMES
-from dp_plant.params import FUTURE_S, PLANT, STALE_S, PlantSettings, SensorFault
+from dp_plant.params import FUTURE_S, PLANT, STALE_S, CommandTiming, PlantSettings, SensorFault
 from dp_plant.plant import PlantConfig, PlantState, initial_state, plant_step, true_pose
 from dp_plant.plausibility import implausible
 from dp_plant.report import PlantReport
@@ -188,7 +192,9 @@ class PlantNode(DpNode[PlantSettings]):
         )
         if self._lockstep:
             self._clock_pub = self.publisher(CLOCK)
-        self._command_sub = self.subscription(THRUST_COMMAND, self._on_command)
+        self._command_sub = self.subscription(
+            THRUST_COMMAND, self._on_command, source=self.settings.command_source
+        )
         self.expect_input(THRUST_COMMAND)
 
     def activate(self) -> None:
@@ -318,13 +324,14 @@ class PlantNode(DpNode[PlantSettings]):
             self._counts.bad_commands += 1
             self.log.warning(f"ignored thrust command: {exc}")
             return
-        if stamp != self._sample_stamp:
+        latest = self.settings.command_timing == CommandTiming.LATEST
+        if stamp != self._sample_stamp and not latest:
             if not self._lockstep and stamp in self._sent:
                 self._counts.late_commands += 1
                 self._record_latency(stamp)
             return  # lockstep: a duplicate or stale sample from transient-local history
-        if self._command is not None or self._stopping:
-            return
+        if (self._command is not None and not latest) or self._stopping:
+            return  # latest: a later command of the same period replaces the earlier
         self._command = u
         if angles is not None:
             self._angles = angles

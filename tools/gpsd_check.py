@@ -63,12 +63,12 @@ class Tee(threading.Thread):
                 data = self.sock.recv(4096)
             except TimeoutError:
                 continue
-            text = data.decode("ascii", "replace")
-            try:
-                s = pynmea2.parse(text.strip(), check=True)
-                self.kinds[s.sentence_type] = self.kinds.get(s.sentence_type, 0) + 1
-            except pynmea2.ParseError as exc:
-                self.bad.append(f"{text.strip()}: {exc}")
+            for text in data.decode("ascii", "replace").split():  # a datagram per device
+                try:
+                    s = pynmea2.parse(text, check=True)
+                    self.kinds[s.sentence_type] = self.kinds.get(s.sentence_type, 0) + 1
+                except pynmea2.ParseError as exc:
+                    self.bad.append(f"{text}: {exc}")
             out.sendto(data, ("127.0.0.1", self.to))
 
 

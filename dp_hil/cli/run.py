@@ -67,6 +67,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "sensors/pose), nmea (the NMEA output over UDP, read back by the sensor input node), "
         "navsat (NavSatFix + Imu as a vessel's ROS drivers publish them)",
     )  # fmt: skip
+    p.add_argument(
+        "--commands-udp", action="store_true",
+        help="the allocator sends its commands as a DP computer that speaks no ROS does, the UDP "
+        "command datagram ($PDPHT, docs/hil_interfaces.md), to the vessel's commands_udp bridge "
+        "(realtime: the plant applies the latest one, command_timing latest)",
+    )  # fmt: skip
     options.figures(p)
 
 
@@ -156,6 +162,7 @@ def main(args: argparse.Namespace) -> int:
             on_disk_full=args.on_disk_full, executor=args.executor, split=args.split,
             link=args.link, sensor_qos=args.sensor_qos, foxglove_port=args.foxglove,
             consequence_hz=args.consequence, nmea=args.nmea, sensor_input=args.sensor_input,
+            commands_udp=args.commands_udp,
             lifecycle_from=args.lifecycle_from,
             on_lifecycle_departure=args.on_lifecycle_departure,
             secure=_keystore(args.secure, out),

@@ -84,7 +84,8 @@ class RunError(RuntimeError):
     """The run could not complete; the message says which node or connection failed."""
 
 
-VIEWERS = ("foxglove", "consequence", "nmea")  # optional nodes beside the graph, unmanaged
+# optional nodes beside the graph, unmanaged
+VIEWERS = ("foxglove", "consequence", "nmea", "sensor_input", "commands_udp")
 
 
 @dataclass
@@ -200,6 +201,14 @@ class GraphRun:
         if o.sensor_input != SensorInput.NATIVE:  # the observer reads the input node's samples
             observer = overrides.get("observer", {})
             overrides["observer"] = {"sensor_source": "sensor_input", **observer}
+        if o.commands_udp:  # the allocator a DP computer that speaks no ROS, the plant its peer
+            self.command_port = free_udp_port()
+            timing = {"command_timing": "latest"} if not o.lockstep else {}
+            for node, values in (
+                ("allocator", {"command_udp": f"127.0.0.1:{self.command_port}"}),
+                ("plant", {"command_source": "commands_udp", **timing}),
+            ):
+                overrides[node] = {**values, **overrides.get(node, {})}
         if o.sensor_qos != SensorQos.RELIABLE:  # ROS's qos_overrides of both ends
             for node, end in (("plant", "publisher"), ("observer", "subscription")):
                 qos = sensor_qos_overrides(self.ns, end)
@@ -247,6 +256,12 @@ class GraphRun:
             node_params["consequence"] = {"rate_hz": o.consequence_hz, **thrusters}
             self.viewers.append("consequence")
         self._equipment(node_params)
+        if o.commands_udp:  # the vessel's side of the command datagram
+            plant = self.params["plant"]
+            node_params["commands_udp"] = {
+                "port": self.command_port, "thrusters.names": plant["thrusters.names"],
+            }  # fmt: skip
+            self.viewers.append("commands_udp")
         for name in self.viewers:
             node_params[name].update(self.viewer_overrides.get(name, {}))
         if o.lifecycle_from != LifecycleFrom.ANY:
@@ -278,14 +293,14 @@ class GraphRun:
             node_params["recorder"]["topics"] += [absolute(t, self.ns) for t in recorded]
         if not through:
             return
-        if sensors != rate or round(1e9 / rate) % CENTISECOND_NS:
+        if round(1e9 / rate) % CENTISECOND_NS:
             raise RunError(
-                f"--sensor-input {o.sensor_input}: the sensors must sample at the loop's rate "
-                f"(sensors.rate_hz {sensors:g} Hz, rate_hz {rate:g} Hz) and the period be whole "
-                "centiseconds (NMEA's time resolution: 100, 50, 25, 20 or 10 Hz)"
+                f"--sensor-input {o.sensor_input}: the loop's period must be whole centiseconds "
+                f"(NMEA's time resolution: 100, 50, 25, 20 or 10 Hz), got rate_hz {rate:g}"
             )
         node_params["sensor_input"] = {
             "source": str(o.sensor_input), "host": nmea[0], "port": nmea[1], **epoch,
+            "rate_hz": rate, "sensors.rate_hz": sensors,
         }  # fmt: skip
         self.viewers.append("sensor_input")
 

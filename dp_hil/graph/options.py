@@ -57,6 +57,7 @@ class RunOptions:
     consequence_hz: float | None = None  # also run the consequence analysis at this rate
     nmea: tuple[str, int] | None = None  # also send the sensors as NMEA 0183 to (host, port)
     sensor_input: SensorInput = SensorInput.NATIVE  # the control side reads the sensors from
+    commands_udp: bool = False  # the commands go to the plant as UDP datagrams (a DP computer)
     lifecycle_from: LifecycleFrom = LifecycleFrom.ANY
     on_lifecycle_departure: OnDeparture = OnDeparture.RESTORE
     secure: Path | None = None  # a DDS-Security keystore (made there if missing)
@@ -86,10 +87,10 @@ class RunOptions:
             raise ValueError(f"NMEA port must be 1-65533, got {self.nmea[1]}")
         if self.foxglove_port is not None and not 0 <= self.foxglove_port <= 65535:
             raise ValueError(f"foxglove port must be 0-65535, got {self.foxglove_port}")
-        if self.sensor_input != SensorInput.NATIVE and self.split is not None:
+        if (self.sensor_input != SensorInput.NATIVE or self.commands_udp) and self.split:
             raise ValueError(
-                "sensor_input nmea/navsat runs on one host only (the NMEA output sends to the "
-                "loopback address); use --split without it"
+                "sensor_input nmea/navsat and commands_udp run on one host only (their UDP "
+                "goes to the loopback address); use --split without them"
             )
         if self.link is not None and self.split is None:
             raise ValueError("a link setting needs split='netns' (--split netns)")
@@ -108,8 +109,15 @@ class RunOptions:
 _CHOICES = {
     c.__name__: c
     for c in (
-        Mode, Executor, LifecycleFrom, OnDeparture, OnDiskFull, OnNodeExit, SensorInput,
-        SensorQos, Split,
+        Mode,
+        Executor,
+        LifecycleFrom,
+        OnDeparture,
+        OnDiskFull,
+        OnNodeExit,
+        SensorInput,
+        SensorQos,
+        Split,
     )
 }
 

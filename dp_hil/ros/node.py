@@ -244,6 +244,7 @@ class DpNode(LifecycleNode, Generic[T]):
         qos: QoSProfile | None = None,
         quiet_incompatible: bool = False,
         once: bool = False,
+        source: str | None = None,
     ) -> Subscription:
         """A subscription of a table topic; every message is checked first (`checks`: stamp
         window, frame, finite values) and a rejected one is counted, reported and never
@@ -264,8 +265,8 @@ class DpNode(LifecycleNode, Generic[T]):
             event_callbacks=self._debug_incompatible(topic) if quiet_incompatible else None,
         )
         self._endpoints.append(sub)
-        if row.publisher in NODES:
-            reader.source = self._sources.watch(topic, row.publisher, sub)
+        if source is not None or row.publisher in NODES:  # source: another node than the table's
+            reader.source = self._sources.watch(topic, source or row.publisher, sub)
         self._readers[topic] = reader
         if writers > 0:
             self._links.append((f"{topic} (writers)", sub.get_publisher_count, writers))

@@ -232,10 +232,13 @@ def run_node(factory: Callable[[], DpNode[Any]], args: Sequence[str] | None = No
     os._exit(0)
 
 
-def run_unmanaged(name: str, make: Callable[[], Any], args: Sequence[str] | None) -> int:
+def run_unmanaged(
+    name: str, make: Callable[[], Any], args: Sequence[str] | None, in_loop: bool = False
+) -> int:
     """The main of a node beside the graph that is not managed (it works from its start):
     built by make() (a ValueError: one line, exit 2), spun until SIGINT/SIGTERM on a
-    single-threaded executor, then closed (its close(), if it has one) and destroyed."""
+    single-threaded executor (in_loop, a node the samples pass through: the loop's executor,
+    make_executor), then closed (its close(), if it has one) and destroyed."""
     from rclpy.executors import SingleThreadedExecutor
 
     from dp_common.params import EXIT_BAD_PARAMETER
@@ -247,7 +250,7 @@ def run_unmanaged(name: str, make: Callable[[], Any], args: Sequence[str] | None
         print(f"[dp_hil] {name}: {exc}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return EXIT_BAD_PARAMETER
-    executor = SingleThreadedExecutor()
+    executor = make_executor() if in_loop else SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while not stop.requested and rclpy.ok():

@@ -67,6 +67,8 @@ ROLES: tuple[Role, ...] = (
          False, None),
     Role("sensor_input", "dp_observer.input_node", None, Host.CONTROL, False, False, False,
          None),
+    Role("commands_udp", "dp_plant.command_udp_node", None, Host.VESSEL, False, False, False,
+         None),
     Role("lifecycle_manager", "dp_hil.graph.lifecycle", None, Host.CONTROL, False, False, False,
          None),
 )  # fmt: skip

@@ -11,6 +11,7 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.serialization import deserialize_message
 
 from dp_hil.bag.bagfile import read_bag
+from dp_hil.graph.graph_run import RunError
 from dp_hil.graph.launcher import run_graph
 from dp_hil.ros.conversions import eta_from_sensor_pose, stamp_ns
 from dp_hil.scenario.scenario import load_scenario
@@ -55,12 +56,25 @@ def test_the_paper_holds_through_the_vessels_equipment(
         assert {"/cs2/gnss/fix", "/cs2/imu/data"} <= topics
 
 
-def test_a_sensor_rate_below_the_loop_rate_is_refused_by_name(
+def test_the_commands_reach_the_plant_as_a_dp_computers_datagrams(
     tmp_path: Path, domain_id: int
 ) -> None:
-    scn = load_scenario(SCENARIOS / "paper.yaml").with_timing(duration_s=1.0)
-    with pytest.raises(Exception, match=r"--sensor-input nmea: the sensors must sample at"):
-        run_graph(
-            scn, "lockstep", tmp_path, domain_id, progress=None, sensor_input="nmea",
-            param_overrides={"plant": {"sensors.ideal": False, "sensors.rate_hz": 10.0}},
-        )  # fmt: skip
+    scn = load_scenario(SCENARIOS / "paper.yaml").with_timing(duration_s=2.0, rate_hz=50.0)
+    run = run_graph(scn, "lockstep", tmp_path, domain_id, progress=None, commands_udp=True)
+    assert run.exit_codes == dict.fromkeys(run.exit_codes, 0)
+    assert run.counts["thrust/command"] == scn.steps + 1
+    # the datagram carries each thrust bit for bit (repr): the in-process loop's vessel exactly
+    # (u_applied is read back from B u through pinv(B): its last bits)
+    deviation = run.trajectory.max_deviation(simulate(scn))
+    assert deviation["eta"] == 0.0 and deviation["nu"] == 0.0
+    assert max(deviation.values()) < 1e-12
+    log = (tmp_path / "logs" / "commands_udp.log").read_text()
+    assert "DP computer: 127.0.0.1:" in log and "stranger" not in log
+
+
+def test_a_period_the_nmea_time_cannot_state_is_refused_by_name(
+    tmp_path: Path, domain_id: int
+) -> None:
+    scn = load_scenario(SCENARIOS / "paper.yaml").with_timing(duration_s=1.0, rate_hz=40.0)
+    with pytest.raises(RunError, match=r"--sensor-input nmea: the loop's period must be whole"):
+        run_graph(scn, "lockstep", tmp_path, domain_id, progress=None, sensor_input="nmea")

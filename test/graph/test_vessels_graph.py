@@ -79,7 +79,7 @@ def test_csad_in_a_moderate_sea_with_measured_sensors_is_the_in_process_run_bit_
     def drain() -> None:  # as a DP computer would: all the time (a socket buffer holds ~300)
         while not done.is_set():
             try:
-                sent.append(udp.recv(4096).decode().strip())
+                sent.extend(udp.recv(4096).decode().split())  # a device's sentences, a sample
             except TimeoutError:
                 continue
 

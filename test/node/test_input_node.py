@@ -147,7 +147,7 @@ def test_bad_parameters_are_refused_by_name(ros: tuple[Any, Any]) -> None:
         SensorInputNode(context=ctx, namespace=NS, parameter_overrides=parameters(epoch="noon"))
     busy = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     busy.bind(("127.0.0.1", 0))
-    with pytest.raises(ValueError, match=r"cannot listen for NMEA on udp://127\.0\.0\.1"):
+    with pytest.raises(ValueError, match=r"cannot listen on udp://127\.0\.0\.1"):
         SensorInputNode(
             context=ctx, namespace=NS, parameter_overrides=parameters(port=busy.getsockname()[1])
         )

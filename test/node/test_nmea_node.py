@@ -30,7 +30,7 @@ def receive(sock: socket.socket) -> list[str]:
     out = []
     while True:
         try:
-            out.append(sock.recv(4096).decode("ascii"))
+            out += sock.recv(4096).decode("ascii").splitlines()  # a device's sentences of a sample
         except BlockingIOError:
             return out
 

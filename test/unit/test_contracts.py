@@ -50,6 +50,7 @@ THRUSTER_CASES: dict[str, tuple[Any, dict[str, Any]]] = {
     "thrusters.forbidden_deg": (["none", "none", "150..210"], AZIMUTH),
     "failures": (["1.0:bow"], {}),
     "failed_thrusters": (["bow"], {}),
+    "command_udp": ("127.0.0.1:10111", {}),  # a string whose alternative is no suffix
 }
 
 

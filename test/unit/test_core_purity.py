@@ -54,8 +54,9 @@ def test_the_discovered_cores_include_every_subsystem_and_no_node() -> None:
     for package in ("dp_common", *SUBSYSTEMS):
         assert any(m.startswith(package + ".") for m in CORES), package
     assert {"dp_control.fuzzy", "dp_control.reference_model", "dp_control.controller"} <= set(CORES)
-    # the loop four, the NMEA output, the sensor input, the consequence analysis, the recorder
-    assert len(NODES) == 8
+    # the loop four, the NMEA output, the sensor input, the UDP command bridge, the consequence
+    # analysis, the recorder
+    assert len(NODES) == 9
 
 
 def test_cores_do_not_import_rclpy() -> None:

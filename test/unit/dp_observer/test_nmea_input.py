@@ -56,7 +56,7 @@ def test_every_bad_input_is_refused_and_counted() -> None:
     lines += [s for k in range(7, 12) for s in cycle(k, 0.06, 0.0)]  # frozen for 6 fixes
     lines += [s for s in cycle(12, 0.12, 0.0, heading_deg=math.nan)]
     reader = NmeaInput(DATUM)
-    samples = [x for line in lines if (x := reader.feed(line)) is not None]
+    samples = [x for line in lines for x in reader.feed(line)]
     c = reader.counts
     assert c["checksum"] == 1 and c["malformed"] == 2 and c["no_fix"] == 1
     assert c["jump"] == 1 and c["frozen"] >= 1

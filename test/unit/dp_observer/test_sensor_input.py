@@ -104,6 +104,6 @@ def test_an_nmea_sample_carries_the_utc_its_sentences_give() -> None:
     reader = NmeaInput(DATUM)
     t = datetime(2026, 12, 22, 23, 59, 59, 980000, tzinfo=UTC)
     lines = [*position_sentences(t, DATUM, 1.0, 2.0, 0.02, (0.0, 0.0)), *heading_sentences(0.1, 0)]
-    [sample] = [s for line in lines if (s := reader.feed(line)) is not None]
+    [sample] = [s for line in lines for s in reader.feed(line)]
     assert sample.utc == t  # the date of RMC/ZDA with the time of GGA, to the centisecond
     assert sample.eta == pytest.approx((1.0, 2.0, 0.1), abs=2e-4)
