@@ -75,7 +75,10 @@ class SensorInputNode(Node):
         checks = Checks(float(p["max_speed_mps"]), int(p["frozen_after"]))
         heading_std = math.radians(float(p["heading_std_deg"]))
         self.epoch = parse_epoch(p["epoch"]) if p["epoch"] else UNIX
-        self.nmea = NmeaInput(datum, checks, heading_std)
+        realtime = self.epoch is UNIX
+        self.nmea = NmeaInput(
+            datum, checks, heading_std, lambda: datetime.now(UTC) if realtime else self.epoch
+        )
         self.ros = RosSensors(datum, checks, heading_std)
         self.counts = self.nmea.counts if self.source == "nmea" else self.ros.counts
         self.counts.update(published=0, no_date=0, stale=0)

@@ -16,7 +16,7 @@ sample without a fix.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from datetime import UTC, date, datetime, time, timedelta
 
@@ -80,6 +80,9 @@ class NmeaInput:
     datum: Datum
     checks: Checks = field(default_factory=Checks)
     heading_std_rad: float = math.radians(0.1)
+    # about when the sentences are sent (UTC): the date of a cycle before the receiver's first
+    # RMC or ZDA is the one that puts it nearest to it (None: such a cycle has no UTC)
+    reference: Callable[[], datetime] | None = None
     counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(COUNTS, 0))
     _fix: tuple[float, float, float] | None = None  # north, east, std of the cycle
     _cycle_t: float | None = None
@@ -131,9 +134,16 @@ class NmeaInput:
             self.counts["malformed"] += 1
 
     def _utc(self) -> datetime | None:
-        if self._date is None or self._time is None:
+        if self._time is None:
             return None
-        return datetime.combine(self._date, self._time.replace(tzinfo=None), UTC)
+        clock = self._time.replace(tzinfo=None)
+        if self._date is not None:
+            return datetime.combine(self._date, clock, UTC)
+        if self.reference is None:
+            return None
+        near = self.reference()
+        days = (near.date() + timedelta(days=d) for d in (-1, 0, 1))
+        return min((datetime.combine(d, clock, UTC) for d in days), key=lambda t: abs(t - near))
 
     def _gga(self, msg: pynmea2.NMEASentence) -> list[Sample]:
         previous = self._flush_without_heading()

@@ -46,6 +46,9 @@ class Talkers:
     wind: str = "WI"
 
 
+LatLon = tuple[float, float]
+
+
 def position_sentences(
     t: datetime,
     datum: Datum,
@@ -56,57 +59,76 @@ def position_sentences(
     talkers: Talkers = Talkers(),
 ) -> list[str]:
     """GGA, GST, RMC, VTG, ZDA of one position sample (north None: a dropout, no fix)."""
+    where = None if north is None or east is None else datum.geodetic(north, east)
+    return [
+        *fix_sentences(t, datum, where, std_m, talkers),
+        *motion_sentences(t, where, std_m, velocity_ne, talkers),
+    ]
+
+
+def fix_sentences(
+    t: datetime, datum: Datum, where: LatLon | None, std_m: float, talkers: Talkers = Talkers()
+) -> list[str]:
+    """GGA and GST of a position (latitude, longitude) [deg]; None: GGA without a fix. What
+    needs no motion, so it may go before the vessel's velocity is known."""
     g, hms = talkers.gnss, _time(t)
-    date = f"{t:%d%m%y}"
+    if where is None:
+        return [sentence(g, "GGA", [hms, "", "", "", "", "0", "00", "", "", "M", "", "M", "", ""])]
+    quality = fix_quality(std_m)
+    std = f"{std_m:.4f}"
+    gga = [hms, *_where(where), str(quality), "12", f"{hdop(std_m):.1f}"]
+    return [
+        sentence(g, "GGA", [*gga, f"{datum.height_m:.3f}", "M", "0.0", "M", "", ""]),
+        sentence(g, "GST", [hms, std, std, std, "0.0", std, std, ""]),
+    ]
+
+
+def motion_sentences(
+    t: datetime,
+    where: LatLon | None,
+    std_m: float,
+    velocity_ne: tuple[float, float],
+    talkers: Talkers = Talkers(),
+) -> list[str]:
+    """RMC, VTG (speed and course over ground) and ZDA (date and time) of a position sample
+    (where None: RMC void, VTG empty)."""
+    g, hms, date = talkers.gnss, _time(t), f"{t:%d%m%y}"
     zda = sentence(g, "ZDA", [hms, f"{t:%d}", f"{t:%m}", f"{t:%Y}", "00", "00"])
-    if north is None or east is None:
+    if where is None:
         return [
-            sentence(g, "GGA", [hms, "", "", "", "", "0", "00", "", "", "M", "", "M", "", ""]),
             sentence(g, "RMC", [hms, "V", "", "", "", "", "", "", date, "", "", "N"]),
             sentence(g, "VTG", ["", "T", "", "M", "", "N", "", "K", "N"]),
             zda,
         ]
-    return [*_fix(t, datum, north, east, std_m, velocity_ne, g), zda]
-
-
-def _fix(
-    t: datetime,
-    datum: Datum,
-    north: float,
-    east: float,
-    std_m: float,
-    velocity_ne: tuple[float, float],
-    g: str,
-) -> list[str]:
-    """GGA, GST, RMC, VTG of a position fix."""
-    hms, date = _time(t), f"{t:%d%m%y}"
-    lat, lon = datum.geodetic(north, east)
-    where = [*_lat(lat), *_lon(lon)]
     quality = fix_quality(std_m)
     speed = math.hypot(*velocity_ne)
     course = f"{math.degrees(math.atan2(velocity_ne[1], velocity_ne[0])) % 360.0:.2f}"
     knots = f"{speed * KNOTS_PER_MPS:.3f}"
     mode = "R" if quality == 4 else "D" if quality == 2 else "A"
-    std = f"{std_m:.4f}"
-    gga = [hms, *where, str(quality), "12", f"{hdop(std_m):.1f}", f"{datum.height_m:.3f}", "M"]
     return [
-        sentence(g, "GGA", [*gga, "0.0", "M", "", ""]),
-        sentence(g, "GST", [hms, std, std, std, "0.0", std, std, ""]),
-        sentence(g, "RMC", [hms, "A", *where, knots, course, date, "", "", mode]),
+        sentence(g, "RMC", [hms, "A", *_where(where), knots, course, date, "", "", mode]),
         sentence(g, "VTG", [course, "T", "", "M", knots, "N", f"{speed * 3.6:.3f}", "K", mode]),
+        zda,
     ]
+
+
+def _where(where: LatLon) -> list[str]:
+    return [*_lat(where[0]), *_lon(where[1])]
 
 
 def heading_sentences(
     heading_rad: float, rate_rad_s: float, talkers: Talkers = Talkers()
 ) -> list[str]:
     """HDT (true heading [deg]) and ROT (rate of turn [deg/min], positive to starboard)."""
-    heading = math.degrees(heading_rad) % 360.0
-    rot = math.degrees(rate_rad_s) * 60.0
-    return [
-        sentence(talkers.gyro, "HDT", [f"{heading:.2f}", "T"]),
-        sentence(talkers.gyro, "ROT", [f"{rot:.2f}", "A"]),
-    ]
+    return [hdt_sentence(heading_rad, talkers), rot_sentence(rate_rad_s, talkers)]
+
+
+def hdt_sentence(heading_rad: float, talkers: Talkers = Talkers()) -> str:
+    return sentence(talkers.gyro, "HDT", [f"{math.degrees(heading_rad) % 360.0:.2f}", "T"])
+
+
+def rot_sentence(rate_rad_s: float, talkers: Talkers = Talkers()) -> str:
+    return sentence(talkers.gyro, "ROT", [f"{math.degrees(rate_rad_s) * 60.0:.2f}", "A"])
 
 
 def wind_sentence(

@@ -11,9 +11,12 @@ DiagnosticArray stamped with the sample, one status per sentence: name the talke
 message the sentence, hardware_id the device; the pinned wheels have no nmea_msgs, and this
 standard type keeps the sample's stamp, which std_msgs/String would lose). Course, speed and
 the rate of turn are the vessel's true motion (truth/odometry), the wind the true wind at the
-vessel (truth/environment): the sensor model has no noise for them.
+vessel over the period that ended at the sample (truth/environment): the sensor model has no
+noise for them. What needs no motion (GGA, GST, HDT) goes the moment the sample arrives; RMC,
+VTG, ZDA, ROT and MWV once its truth has come (a device's sentences of a sample: one datagram).
 
-Not a managed node and not in the loop: its readers are best-effort and volatile. Parameters:
+Not a managed node; in the loop with `dp-hil run --sensor-input` (its sensor samples are read
+reliably, the truth best effort). Parameters:
 host (127.0.0.1), port (10110), split_ports (false), pty (false), pty_link (""),
 datum.lat_deg / lon_deg / height_m (the local frame's origin, WGS-84), epoch (the UTC time of
 stamp 0 of a simulated clock, lockstep, ISO 8601; "": the node's start; a realtime run's stamps
@@ -54,13 +57,16 @@ from dp_hil.ros.topics import (
     TRUTH_ODOMETRY,
 )
 from dp_plant.nmea import (
-    heading_sentences,
-    position_sentences,
+    fix_sentences,
+    hdt_sentence,
+    motion_sentences,
+    rot_sentence,
     utc,
     wind_sentence,
 )
 
 SENTENCES_QOS = volatile(200, reliable=True)  # the recorder must get every one
+Measured = tuple[datetime, tuple[float, float] | None, float, float]  # utc, lat/lon, std, psi
 LISTEN_QOS = volatile(200)
 # the sensor samples themselves reliably: with the control side reading them back (dp-hil run
 # --sensor-input) this node is in the loop, and a best-effort reader loses samples whenever its
@@ -106,7 +112,7 @@ class NmeaNode(Node):
         self._odometry: dict[int, Odometry] = {}
         self._wind: dict[int, tuple[float, float]] = {}
         self._last_sample_ns: int | None = None
-        self._pending: PoseWithCovarianceStamped | None = None  # a sample awaiting its truth
+        self._pending: tuple[int, Measured] | None = None  # a sample awaiting its truth
         self._subs = [
             self.create_subscription(
                 PoseWithCovarianceStamped, SENSOR_POSE, self._on_sensor, SAMPLES_QOS
@@ -184,7 +190,7 @@ class NmeaNode(Node):
             return  # between two sensor samples, or before the first fix
         self._last_sample_ns = stamp
         self._flush()  # a sample still waiting for its truth goes with what there is
-        self._pending = msg
+        self._pending = (stamp, self._position_and_heading(msg))
         if stamp in self._odometry:
             self._flush()
 
@@ -194,27 +200,42 @@ class NmeaNode(Node):
         start, and the next period waits for this sample's command)."""
         if self._pending is None:
             return
-        waiting = stamp_ns(self._pending)
+        waiting = self._pending[0]
         if waiting in self._odometry or stamp > waiting:  # later truth: its own will not come
             self._flush()
 
-    def _flush(self) -> None:
-        msg, self._pending = self._pending, None
-        if msg is None:
-            return
-        stamp = stamp_ns(msg)
-        t = utc(self.epoch, stamp)
-        velocity, rate = self._velocity_ne(stamp)
-        if msg.pose.covariance[0] == NO_DATA:  # a dropout: what a receiver without a fix sends
-            self._send("gnss", position_sentences(t, self.datum, None, None, 0.0, velocity), stamp)
-            self._publish_drivers(msg, rate)
-            return
+    def _measured(self, msg: PoseWithCovarianceStamped) -> Measured:
+        """The sample's UTC, its position (latitude, longitude; None: no fix), std, heading."""
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        psi = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        if msg.pose.covariance[0] == NO_DATA:
+            return utc(self.epoch, stamp_ns(msg)), None, 0.0, 0.0
         std = math.sqrt(max(msg.pose.covariance[0], 0.0))
-        self._publish_drivers(msg, rate)
-        self._send("gnss", position_sentences(t, self.datum, p.x, p.y, std, velocity), stamp)
-        self._send("gyro", heading_sentences(psi, rate), stamp)
+        where = self.datum.geodetic(p.x, p.y)
+        return utc(self.epoch, stamp_ns(msg)), where, std, quaternion_to_yaw(q.x, q.y, q.z, q.w)
+
+    def _position_and_heading(self, msg: PoseWithCovarianceStamped) -> Measured:
+        """What needs no motion goes at once: GGA, GST, HDT (and the drivers' messages, their
+        yaw rate the latest known): a DP computer's fix is not held back by the truth."""
+        stamp = stamp_ns(msg)
+        measured = self._measured(msg)
+        t, where, std, psi = measured
+        self._send("gnss", fix_sentences(t, self.datum, where, std), stamp)
+        if where is not None:
+            self._send("gyro", [hdt_sentence(psi)], stamp)
+        self._publish_drivers(msg, self._velocity_ne(stamp)[1])
+        return measured
+
+    def _flush(self) -> None:
+        """The waiting sample's motion: RMC, VTG, ZDA, ROT and MWV."""
+        pending, self._pending = self._pending, None
+        if pending is None:
+            return
+        stamp, (t, where, std, psi) = pending
+        velocity, rate = self._velocity_ne(stamp)
+        self._send("gnss", motion_sentences(t, where, std, velocity), stamp)
+        if where is None:  # a dropout: what a receiver without a fix sends
+            return
+        self._send("gyro", [rot_sentence(rate)], stamp)
         wind = _at(self._wind, stamp)
         if wind is not None:
             speed, towards = wind
@@ -235,15 +256,15 @@ class NmeaNode(Node):
             ]
         )
         record.header.stamp = ns_to_time(stamp)
-        self._record.publish(record)
         data = "".join(sentences).encode("ascii")  # a device's sentences of one sample: one
-        try:  # datagram, as NMEA-over-UDP equipment sends them
+        try:  # datagram, as NMEA-over-UDP equipment sends them; first, then the record
             self.sock.sendto(data, (self.host, self.targets[device]))
             if self.pty is not None:
                 os.write(self.pty, data)
             self.sent += len(sentences)
         except (BlockingIOError, OSError):
             self.send_errors += 1  # a full pty or an unreachable host: those sentences lost
+        self._record.publish(record)
 
     def close(self) -> None:  # a sample still waiting for its truth at the end is not sent
         self.sock.close()

@@ -12,6 +12,9 @@ Arguments (`ros2 launch dp_hil dp_hil.launch.py --show-args`):
   foxglove:=false       true: also serve the Foxglove live view (dp_hil.viz.foxglove_node;
                         needs foxglove-sdk) on ws://127.0.0.1:<foxglove_port>
   foxglove_port:=8765
+  nmea:=false           true: also send the vessel's sensors as NMEA 0183 over UDP to
+                        127.0.0.1:<nmea_port> (dp_plant/nmea_node.py; a DP computer, gpsd)
+  nmea_port:=10110
   rt_priority:=auto     SCHED_FIFO priority of the four nodes: auto = 10 in realtime (as
                         `dp-hil run`; a `ros2` command starting beside them on a small machine
                         no longer stalls the loop), 0 in lockstep; 0 = normal scheduling
@@ -74,6 +77,22 @@ def lockstep(params_file: str) -> bool:
     )
 
 
+def _beside(name: str, namespace: LaunchConfiguration, env: dict[str, str]) -> Node:
+    """An optional node beside the loop (not managed), started when its argument is true, on
+    the port of its <name>_port argument."""
+    port = ParameterValue(LaunchConfiguration(f"{name}_port"), value_type=int)
+    return Node(
+        package=PACKAGE,
+        executable=name,
+        name=name,
+        namespace=namespace,
+        parameters=[{"port": port}],
+        output="screen",
+        additional_env=env,
+        condition=IfCondition(LaunchConfiguration(name)),
+    )
+
+
 def generate_launch_description() -> LaunchDescription:
     default_params = os.path.join(get_package_share_directory(PACKAGE), "config", PARAMS_FILE)
     namespace = LaunchConfiguration("namespace")
@@ -89,16 +108,7 @@ def generate_launch_description() -> LaunchDescription:
     }
 
     record = LaunchConfiguration("record")
-    foxglove = Node(
-        package=PACKAGE,
-        executable="foxglove",
-        name="foxglove",
-        namespace=namespace,
-        parameters=[{"port": ParameterValue(LaunchConfiguration("foxglove_port"), value_type=int)}],
-        output="screen",
-        additional_env=local_dds,
-        condition=IfCondition(LaunchConfiguration("foxglove")),
-    )
+    foxglove, nmea = (_beside(name, namespace, local_dds) for name in ("foxglove", "nmea"))
     waits = {"wait_for_recorder": ParameterValue(record, value_type=bool)}
 
     def loop_nodes(context: LaunchContext) -> list[Node]:
@@ -121,6 +131,7 @@ def generate_launch_description() -> LaunchDescription:
             )
             for exe in EXECUTABLES
         ]
+
     recorder = Node(
         package=PACKAGE,
         executable=RECORDER,
@@ -177,6 +188,10 @@ def generate_launch_description() -> LaunchDescription:
                 "foxglove_port", default_value="8765", description="its WebSocket port"
             ),
             DeclareLaunchArgument(
+                "nmea", default_value="false", description="true: the sensors as NMEA 0183 (UDP)"
+            ),
+            DeclareLaunchArgument("nmea_port", default_value="10110", description="its UDP port"),
+            DeclareLaunchArgument(
                 "rt_priority",
                 default_value="auto",
                 description="SCHED_FIFO priority of the four nodes (auto: 10 in realtime, 0 in "
@@ -189,6 +204,7 @@ def generate_launch_description() -> LaunchDescription:
             ),
             recorder,
             foxglove,
+            nmea,
             OpaqueFunction(function=loop_nodes),
             *managers,
         ]

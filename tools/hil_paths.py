@@ -3,7 +3,7 @@
 plant's sensors/pose (native), the NMEA 0183 output over UDP (nmea) or NavSatFix + Imu (navsat),
 and optionally the commands as the UDP datagram too (--commands-udp); per run the position RMS,
 the largest excursion, the loop latency (the plant's: a sample sent to its command back), the
-deadline misses and the age of the samples at the input node.
+deadline misses and what the input node refused.
 
     python tools/hil_paths.py [--scenarios paper sea_moderate] [--rate-hz 50] [--out DIR]
     python tools/hil_paths.py --table DIR      # the table of runs made before
@@ -30,8 +30,8 @@ from dp_hil.scenario.scenario import load_scenario
 PATHS = ("native", "nmea", "navsat")
 
 
-def input_ages(bag: Path) -> dict[str, str]:
-    """The sensor input node's last report in the bag (its counts and the samples' age)."""
+def input_report(bag: Path) -> dict[str, str]:
+    """The sensor input node's last report in the bag (its counts)."""
     last: dict[str, str] = {}
     for m in read_bag(bag).messages:
         if m.topic == "/diagnostics":
@@ -44,7 +44,7 @@ def input_ages(bag: Path) -> dict[str, str]:
 def row(name: str, folder: Path) -> dict[str, Any]:
     m = json.loads((folder / "metrics.json").read_text())
     g = m["graph"]
-    ages = input_ages(folder / "bag")
+    counts = input_report(folder / "bag")
     return {
         "run": name,
         "position_rms_mm": 1e3 * m["position_rms_m"],
@@ -55,10 +55,8 @@ def row(name: str, folder: Path) -> dict[str, Any]:
         "latency_max_ms": g["latency_max_ms"],
         "deadline_misses": g["deadline_misses"],
         "samples": g["samples"],
-        "input_age_p50_ms": ages.get("age_ms_median", "-"),
-        "input_age_max_ms": ages.get("age_ms_max", "-"),
         "input_refused": sum(
-            int(ages.get(k, 0))
+            int(counts.get(k, 0))
             for k in ("malformed", "checksum", "jump", "frozen", "bad_heading", "stale")
         ),
     }

@@ -7,6 +7,7 @@ import time
 from typing import Any
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import (
     PoseStamped,
@@ -98,6 +99,51 @@ def _realtime_plant(ctx: Any, executor: Any, namespace: str) -> tuple[Any, Any, 
     executor.add_node(node)
     probe = Probe(ctx, executor, namespace)
     return node, probe, probe.listen(WrenchStamped, "thrust/applied"), probe.commander()
+
+
+def test_with_command_timing_latest_a_period_applies_its_last_command_whatever_its_stamp(
+    ros,
+) -> None:
+    """A DP computer on its own clock through the UDP bridge: every command is stamped with a
+    stamp of its own and comes twice a period; the later one is what the period applies, and
+    only the bridge may send them."""
+    ctx, executor = ros
+    node = PlantNode(
+        context=ctx,
+        namespace="/t_latest",
+        parameter_overrides=start_parameters(
+            mode="realtime", rate_hz=20.0, command_timing="latest", command_source="commands_udp"
+        ),
+    )
+    executor.add_node(node)
+    probe = Probe(ctx, executor, "/t_latest")
+    applied = probe.listen(WrenchStamped, "thrust/applied")
+    command = probe.commander("commands_udp")
+    names = ["stern_port", "stern_starboard", "bow"]
+    first, last = [1.0, 1.0, 0.5], [2.0, -1.0, 0.25]
+
+    def answer(msg: PoseWithCovarianceStamped) -> None:
+        command.publish(joint_state_msg(names, first, 777))  # not the sample's stamp
+        command.publish(joint_state_msg(names, last, 778))
+
+    probe.node.create_subscription(PoseWithCovarianceStamped, "sensors/pose", answer, CHAIN_QOS)
+    bring_up(executor, node)
+    assert spin_until(executor, lambda: len(applied) >= 10, timeout_s=10.0)
+    for msg in applied[1:]:
+        np.testing.assert_allclose(tau_from_wrench(msg), PlantConfig().B @ np.array(last))
+    _, _, values = node.health()
+    assert values["deadline_misses"] == 0 and not node.unmatched()
+    node.destroy_node()
+
+
+def test_command_timing_latest_in_lockstep_is_refused_by_name(ros) -> None:
+    ctx, _ = ros
+    with pytest.raises(ValueError, match="command_timing latest needs mode realtime"):
+        PlantNode(
+            context=ctx,
+            namespace="/t_latest_lockstep",
+            parameter_overrides=start_parameters(mode="lockstep", command_timing="latest"),
+        )
 
 
 def test_realtime_plant_watchdog_zeroes_the_thrusters_without_commands_and_resumes(ros) -> None:

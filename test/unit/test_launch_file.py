@@ -61,11 +61,14 @@ def test_launch_description_builds_on_a_native_install() -> None:  # pragma: no 
     args = [e for e in description.entities if isinstance(e, DeclareLaunchArgument)]
     names = {a.name for a in args}
     assert names == {"namespace", "params_file", "record", "bag", "foxglove", "foxglove_port"} | {
+        "nmea",
+        "nmea_port",
         "rt_priority",
         "on_departure",
     }
     loops = [e for e in description.entities if isinstance(e, OpaqueFunction)]
     assert len(loops) == 1  # the four loop nodes, their real-time class from the params file
-    assert len(description.entities) == len(args) + 2 + 1 + 2  # recorder, foxglove; 2 managers
+    # recorder, foxglove, nmea; 2 managers
+    assert len(description.entities) == len(args) + 3 + 1 + 2
     shipped = ROOT / "config" / str(_constants()["PARAMS_FILE"])
     assert not module.lockstep(str(shipped))  # realtime: SCHED_FIFO 10 under rt_priority auto

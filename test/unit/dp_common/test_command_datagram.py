@@ -4,6 +4,7 @@ same command for any order of the thrusters, and anything else is refused naming
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -55,3 +56,9 @@ def test_anything_else_is_refused_by_name(text: str, reason: str) -> None:
 def test_a_seq_out_of_range_is_not_encoded() -> None:
     with pytest.raises(ValueError, match="seq must be"):
         encode(2**32, NAMES, [0.0, 0.0, 0.0])
+
+
+def test_the_documented_example_is_a_valid_command() -> None:
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "hil_interfaces.md").read_text()
+    example = next(line for line in doc.splitlines() if line.startswith("$PDPHT,17"))
+    assert decode(example, NAMES).thrust == (1.25, 1.25, -0.4)

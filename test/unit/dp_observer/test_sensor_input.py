@@ -6,7 +6,7 @@ recovers the sample's stamp."""
 from __future__ import annotations
 
 import math
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 
 import pytest
 
@@ -14,7 +14,7 @@ from dp_common.frames import yaw_to_quaternion
 from dp_common.gnss import Datum
 from dp_observer.nmea_input import NmeaInput
 from dp_observer.sensor_input import RosSensors, enu_yaw_to_heading
-from dp_plant.nmea import heading_sentences, position_sentences
+from dp_plant.nmea import fix_sentences, hdt_sentence, heading_sentences, position_sentences
 
 DATUM = Datum()
 KNOWN = 2  # NavSatFix COVARIANCE_TYPE_DIAGONAL_KNOWN
@@ -107,3 +107,17 @@ def test_an_nmea_sample_carries_the_utc_its_sentences_give() -> None:
     [sample] = [s for line in lines for s in reader.feed(line)]
     assert sample.utc == t  # the date of RMC/ZDA with the time of GGA, to the centisecond
     assert sample.eta == pytest.approx((1.0, 2.0, 0.1), abs=2e-4)
+
+
+def test_a_cycle_before_the_receivers_date_takes_the_date_nearest_its_clock() -> None:
+    # the vessel sends GGA, GST and HDT before RMC and ZDA: the first cycle has no date yet
+    near = datetime(2026, 12, 23, 0, 0, 0, 20000, tzinfo=UTC)  # the clock just past midnight
+    reader = NmeaInput(DATUM, reference=lambda: near)
+    out = []
+    for t in (near - timedelta(milliseconds=40), near - timedelta(milliseconds=20), near):
+        where = DATUM.geodetic(1.0, 2.0)
+        for line in [*fix_sentences(t, DATUM, where, 0.02), hdt_sentence(0.1)]:
+            out += reader.feed(line)
+    # 23:59:59.98 is of the day before the clock's; the next cycles roll past midnight
+    assert [s.utc for s in out] == [near - timedelta(milliseconds=40), near - timedelta(
+        milliseconds=20), near]  # fmt: skip
