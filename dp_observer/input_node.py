@@ -30,6 +30,7 @@ frozen_after (5), heading_std_deg (0.1), rate_hz and sensors.rate_hz (100, 100: 
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from collections.abc import Sequence
@@ -61,6 +62,9 @@ DRIVER_QOS = volatile(50)  # best effort: matches a reliable or a best-effort dr
 STATUS = "sensor_input"
 UNIX = datetime.fromtimestamp(0, UTC)
 NOT_REFUSED = ("accepted", "published", "no_fix")
+NO_FIX_STD = (1.0, 1.0, 1.0)
+DUE_PERIODS = 0.75  # realtime: a receiver's sample this late goes without a fix
+DUE_LOCKSTEP_S = 1.0
 
 
 class SensorInputNode(Node):
@@ -80,8 +84,11 @@ class SensorInputNode(Node):
             datum, checks, heading_std, lambda: datetime.now(UTC) if realtime else self.epoch
         )
         self.ros = RosSensors(datum, checks, heading_std)
+        rate, sensor_rate = float(p["rate_hz"]), float(p["sensors.rate_hz"])
+        self.every = samples_per_measurement(rate, sensor_rate)  # every parameter checked
+        self.period_ns = period_ns(rate)  # before the socket is opened
         self.counts = self.nmea.counts if self.source == "nmea" else self.ros.counts
-        self.counts.update(published=0, no_date=0, stale=0)
+        self.counts.update(published=0, no_date=0, stale=0, overdue=0)
         self.last_stamp: int | None = None
         self._pub = self.create_publisher(PoseWithCovarianceStamped, INPUT_POSE, CHAIN_QOS)
         self._reported: dict[str, int] = {}
@@ -100,16 +107,17 @@ class SensorInputNode(Node):
             self._subs.append(
                 self.create_subscription(Odometry, ODOMETRY, self._on_odometry, DRIVER_QOS)
             )
-        rate, sensor_rate = float(p["rate_hz"]), float(p["sensors.rate_hz"])
-        self.every = samples_per_measurement(rate, sensor_rate)
-        self.period_ns = period_ns(rate)
         self.last_measured: int | None = None  # the stamp of the receiver's last sample
-        if self.every > 1:  # the plant's applied thrust says when its next sample is
-            self._subs.append(
-                self.create_subscription(
-                    WrenchStamped, THRUST_APPLIED, self._on_applied, volatile(200, reliable=True)
-                )
+        # the plant's applied thrust says when its next sample is due
+        self._subs.append(
+            self.create_subscription(
+                WrenchStamped, THRUST_APPLIED, self._on_applied, volatile(200, reliable=True)
             )
+        )
+        self._due: int | None = None  # the receiver's sample awaited
+        wait = DUE_LOCKSTEP_S if not realtime else DUE_PERIODS * self.period_ns * 1e-9
+        self._due_timer = self.create_timer(wait, self._overdue)
+        self._due_timer.cancel()
         self._timer = self.create_timer(1.0, self._report)
 
     def _declare(self) -> dict[str, Any]:
@@ -178,11 +186,28 @@ class SensorInputNode(Node):
     def _on_applied(self, msg: WrenchStamped) -> None:
         """The plant integrated [t_k, t_k+1]: sample k+1 is next. Between the sensors' samples
         it is a sample without a fix, at once (the receiver sends nothing for it); on their
-        schedule the receiver's own sample is awaited."""
+        schedule the receiver's own sample is awaited, and if it has not come DUE_PERIODS of a
+        period later (realtime: it would miss its deadline anyway; lockstep: DUE_LOCKSTEP_S,
+        or the loop would wait for it for ever) the sample goes without a fix (`overdue`)."""
         following = stamp_ns(msg) + self.period_ns
-        last = self.last_measured
-        if last is not None and (following - last) % (self.every * self.period_ns):
-            self._publish(following, None, (1.0, 1.0, 1.0), measured=False)
+        with self._lock():
+            last = self.last_measured  # (the NMEA samples come on the receiving thread)
+            if last is not None and (following - last) % (self.every * self.period_ns):
+                self._publish(following, None, NO_FIX_STD, measured=False)
+            elif self.last_stamp is None or following > self.last_stamp:
+                self._due = following
+                self._due_timer.reset()
+
+    def _overdue(self) -> None:
+        self._due_timer.cancel()
+        with self._lock():
+            due = self._due
+            if due is not None and (self.last_stamp is None or due > self.last_stamp):
+                self.counts["overdue"] += 1
+                self._publish(due, None, NO_FIX_STD)
+
+    def _lock(self) -> Any:
+        return self._udp.lock if self._udp is not None else contextlib.nullcontext()
 
     # --- out ----------------------------------------------------------------------------
     def _publish(self, stamp: int, eta: Eta | None, std: Std, measured: bool = True) -> None:

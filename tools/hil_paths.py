@@ -49,6 +49,7 @@ def row(name: str, folder: Path) -> dict[str, Any]:
         "run": name,
         "position_rms_mm": 1e3 * m["position_rms_m"],
         "max_excursion_mm": 1e3 * m["max_position_error_m"],
+        "final_error_mm": 1e3 * m["final_position_error_m"],
         "heading_rms_deg": m["heading_rms_deg"],
         "latency_p50_ms": g["latency_p50_ms"],
         "latency_p99_ms": g["latency_p99_ms"],

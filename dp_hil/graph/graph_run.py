@@ -214,6 +214,12 @@ class GraphRun:
                 qos = sensor_qos_overrides(self.ns, end)
                 overrides[node] = {**qos, **overrides.get(node, {})}
         self.params = self.scn.graph_parameters(str(o.mode), overrides)
+        reads_input = self.params["observer"].get("sensor_source") == "sensor_input"
+        if reads_input and o.sensor_input == SensorInput.NATIVE:
+            raise RunError(
+                "the observer reads input/pose (sensor_source sensor_input) but no sensor input "
+                "node would publish it: choose the equipment with --sensor-input nmea|navsat"
+            )
         self.need = expected_counts(self.scn.steps, self.params)
         self.names = list(LOOP)
         self.viewers: list[str] = []  # not managed: serving from its start, stopped with it

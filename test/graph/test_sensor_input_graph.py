@@ -78,3 +78,14 @@ def test_a_period_the_nmea_time_cannot_state_is_refused_by_name(
     scn = load_scenario(SCENARIOS / "paper.yaml").with_timing(duration_s=1.0, rate_hz=40.0)
     with pytest.raises(RunError, match=r"--sensor-input nmea: the loop's period must be whole"):
         run_graph(scn, "lockstep", tmp_path, domain_id, progress=None, sensor_input="nmea")
+
+
+def test_an_observer_set_to_read_the_input_node_without_one_is_refused_by_name(
+    tmp_path: Path, domain_id: int
+) -> None:
+    scn = load_scenario(SCENARIOS / "paper.yaml").with_timing(duration_s=1.0)
+    with pytest.raises(RunError, match=r"no sensor input node would publish it"):
+        run_graph(
+            scn, "lockstep", tmp_path, domain_id, progress=None,
+            param_overrides={"observer": {"sensor_source": "sensor_input"}},
+        )  # fmt: skip

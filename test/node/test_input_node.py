@@ -11,12 +11,18 @@ from typing import Any
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseWithCovarianceStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
 from dp_common.gnss import Datum, parse_epoch
 from dp_hil.graph.processes import free_udp_port
-from dp_hil.ros.conversions import eta_from_sensor_pose, odometry_msg, sensor_pose_msg, stamp_ns
+from dp_hil.ros.conversions import (
+    eta_from_sensor_pose,
+    odometry_msg,
+    sensor_pose_msg,
+    stamp_ns,
+    wrench_msg,
+)
 from dp_hil.ros.qos import DIAGNOSTICS_QOS
 from dp_observer.input_node import SensorInputNode
 from dp_plant.nmea import heading_sentences, position_sentences, utc
@@ -98,7 +104,9 @@ def test_bad_sentences_are_refused_counted_and_reported(ros: tuple[Any, Any]) ->
     ctx, executor = ros
     port = free_udp_port()
     control = SensorInputNode(
-        context=ctx, namespace=NS, parameter_overrides=parameters(port=port, epoch=EPOCH)
+        context=ctx,
+        namespace=NS,
+        parameter_overrides=parameters(port=port, epoch=EPOCH, rate_hz=50.0, sensors__rate_hz=50.0),
     )
     executor.add_node(control)
     probe = Probe(ctx, executor, NS)
@@ -130,10 +138,18 @@ def test_bad_sentences_are_refused_counted_and_reported(ros: tuple[Any, Any]) ->
     assert [eta_from_sensor_pose(m) is None for m in got] == [False, True, False]
     counts = control.counts
     assert (counts["checksum"], counts["malformed"], counts["jump"]) == (1, 1, 1)
+    # the plant says sample 4 is due; its sentences never come: it goes without a fix, late
+    applied = probe.pub(WrenchStamped, "thrust/applied")
+    probe.wait_matched(executor, applied)
+    applied.publish(wrench_msg([0.0, 0.0, 0.0], 3 * PERIOD_NS))
+    assert spin_until(executor, lambda: len(got) >= 4, 5.0)
+    assert stamp_ns(got[3]) == 4 * PERIOD_NS and eta_from_sensor_pose(got[3]) is None
+    assert counts["overdue"] == 1
     control._report()
-    assert spin_until(executor, lambda: any(
-        s.name == "sensor_input" and "1 checksum" in s.message and "1 jump" in s.message
-        for r in reports for s in r.status), 5.0)  # fmt: skip
+    warned = lambda: " ".join(  # noqa: E731  (WARN naming what each report's period refused)
+        s.message for r in reports for s in r.status if s.name == "sensor_input"
+    )
+    assert spin_until(executor, lambda: all(w in warned() for w in ("1 checksum", "1 overdue")))
     sender.close()
     control.close()
     control.destroy_node()
