@@ -65,7 +65,7 @@ setup(
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]==7.1.6", "ros-jazzy-common-interfaces==5.3.6"],
-        "campaign": ["dask>=2024.1", "distributed>=2024.1"],
+        "campaign": ["dask>=2024.1", "distributed>=2024.1", "optuna>=4.0"],
         "foxglove": ["foxglove-sdk>=0.30"],
     },
     zip_safe=True,

@@ -28,6 +28,7 @@ COMMANDS = (
     "variants",
     "campaign",
     "capability",
+    "tune",
     "baselines",
     "bench_ensemble",
     "bench",

@@ -1,0 +1,434 @@
+"""Tuning with guarantees (`dp-hil tune`): a control law's gains searched for the best trade-off
+between two or three objectives over a batch of seeds, the stability conditions as hard
+constraints checked before anything is simulated.
+
+A candidate is a value per DOF (surge, sway, yaw) of each gain of the law's space (`SPACES`):
+backstepping + observer K1, K2 (eq 12-15) and the observer's K0 (eq 7-8); PID its bandwidth
+omega (the triple-pole design of dp_control/pid.py). It is built through the nodes' contracts
+first, so the paper's conditions (eq 11: lambda_min(K0) above its bound; eq 18-19: K1 > I/2,
+K2 > I, K0 > I, scaled to the vessel; the observer within the sample rate), PID's (positive
+omega above d / 3m, or kd < 0) and both laws' sampled-loop stability (dp_control/sampling.py)
+refuse it by name, and then the damping bound: every pole of the linearised sampled closed loop
+damped at least `min_damping` (0.1). Such a candidate is told to the optimiser as failed,
+never simulated, and counted. A feasible one runs on the ensemble core (one batch of its seeds: each
+the scenario's environment seed) and its objectives are the means over the seeds.
+
+Optuna (NSGA-II, or TPE) keeps the study in <out>/study.db (SQLite), so an interrupted study
+resumes. Trials are asked `batch` at a time (the parallel work, on Dask), told in the order they
+were asked, and every batch's sampler is seeded from (seed, batch number): the same seed and
+batch give the same trials whether the study ran at once or was interrupted between batches.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from dp_hil.scenario.scenario import merged, scenario_from_dict
+
+# objective name -> (metric of dp_hil.sim.metrics, unit, scale for the report)
+OBJECTIVES: dict[str, tuple[str, str, float]] = {
+    "position_rms": ("position_rms_m", "mm", 1e3),
+    "heading_rms": ("heading_rms_deg", "deg", 1.0),
+    "thrust_variation": ("thrust_variation_rms_N", "N", 1.0),
+    "thrust_energy": ("thrust_energy", "N^2 s", 1.0),
+}
+DOFS = ("surge", "sway", "yaw")
+SAMPLERS = ("nsga2", "tpe")
+
+
+@dataclass(frozen=True)
+class Gain:
+    """One gain searched per DOF: where it goes in the scenario data (section, key), its range
+    (log-uniform)."""
+
+    section: str
+    key: str
+    low: float
+    high: float
+
+    def names(self) -> list[str]:
+        return [f"{self.key}.{dof}" for dof in DOFS]
+
+
+@dataclass(frozen=True)
+class Law:
+    """A law to tune: the scenario keys that choose it, the gains searched."""
+
+    choose: Mapping[str, Any]
+    gains: tuple[Gain, ...]
+
+
+SPACES: dict[str, Law] = {
+    "backstepping": Law(
+        {"control_law": "backstepping", "observer": "nonlinear"},
+        (
+            # from a little below the bounds of eq 18-19 (K0 > I, K1 > I/2, K2 > I): the search
+            # sees where they refuse without spending most of its budget there
+            Gain("gains", "K0", 0.8, 50.0),
+            Gain("gains", "K1", 0.4, 20.0),
+            Gain("gains", "K2", 0.8, 50.0),
+        ),
+    ),
+    "pid": Law({"control_law": "pid", "observer": "none"}, (Gain("pid", "omega", 0.02, 2.0),)),
+}
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """What a study searches: the base scenario data, the law, the objectives (2 or 3, each
+    minimised), the seeds of the search and the held-out ones."""
+
+    data: Mapping[str, Any]
+    law: str
+    objectives: tuple[str, ...]
+    seeds: tuple[int, ...]
+    held_out: tuple[int, ...]
+    gains: tuple[str, ...] = ()  # a subset of the law's gains by key (default all)
+    ranges: Mapping[str, tuple[float, float]] = field(default_factory=dict)  # key -> low, high
+    min_damping: float = 0.1  # of every pole of the linearised sampled loop, both laws
+
+    def __post_init__(self) -> None:
+        if self.law not in SPACES:
+            raise ValueError(f"unknown law {self.law!r}; laws: {list(SPACES)}")
+        bad = [o for o in self.objectives if o not in OBJECTIVES]
+        if bad:
+            raise ValueError(f"unknown objective {bad[0]!r}; objectives: {list(OBJECTIVES)}")
+        if not 2 <= len(self.objectives) <= 3 or len(set(self.objectives)) != len(self.objectives):
+            raise ValueError(f"choose 2 or 3 different objectives, got {list(self.objectives)}")
+        known = [g.key for g in SPACES[self.law].gains]
+        unknown = [g for g in self.gains if g not in known]
+        if unknown:
+            raise ValueError(f"unknown gain {unknown[0]!r} of {self.law}; its gains: {known}")
+        for key, (low, high) in self.ranges.items():
+            if key not in known:
+                raise ValueError(f"unknown gain {key!r} of {self.law}; its gains: {known}")
+            if not 0.0 < low < high < math.inf:
+                raise ValueError(f"{key}: need 0 < LOW < HIGH, got {low:g}:{high:g}")
+        if not self.seeds:
+            raise ValueError("at least one seed to search on")
+        if set(self.seeds) & set(self.held_out):
+            raise ValueError("the held-out seeds must be others than the search's")
+
+    @property
+    def space(self) -> tuple[Gain, ...]:
+        chosen = [g for g in SPACES[self.law].gains if not self.gains or g.key in self.gains]
+        return tuple(
+            Gain(g.section, g.key, *self.ranges[g.key]) if g.key in self.ranges else g
+            for g in chosen
+        )
+
+    def probe(self) -> None:
+        """ValueError when the box holds no feasible candidate that a probe finds: every gain at
+        its low end, its geometric middle and its high end (the conditions bound each gain from
+        below, PID's bandwidth also from above)."""
+        reasons = []
+        for where in (0.0, 0.5, 1.0):
+            values = {
+                name: g.low ** (1.0 - where) * g.high**where
+                for g in self.space
+                for name in g.names()
+            }
+            reason = self.infeasible(values)
+            if reason is None:
+                return
+            reasons.append(reason)
+        raise ValueError(f"the search space holds no feasible candidate: {reasons[-1]}")
+
+    def candidate_data(self, values: Mapping[str, float], seed: int) -> dict[str, Any]:
+        """The scenario data of a candidate (parameter name -> value) on one seed."""
+        sections: dict[str, dict[str, list[float]]] = {}
+        for gain in self.space:
+            vector = [float(values[name]) for name in gain.names()]
+            sections.setdefault(gain.section, {})[gain.key] = vector
+        law = SPACES[self.law].choose
+        return merged(merged(dict(self.data), {**law, **sections}), {"environment": {"seed": seed}})
+
+    def infeasible(self, values: Mapping[str, float]) -> str | None:
+        """Why a candidate breaks a stability condition (the contracts' own words), or None."""
+        try:
+            scn = scenario_from_dict(self.candidate_data(values, self.seeds[0]))
+            for node in ("controller", "observer"):
+                getattr(scn, node)
+        except ValueError as exc:
+            return str(exc)
+        return damping_problem(scn.controller, float(scn.plant.rate_hz), self.min_damping)
+
+    def objectives_of(self, metrics: Sequence[Mapping[str, Any]]) -> list[float]:
+        """The means over the seeds' metrics, one per objective (inf if any run failed)."""
+        out = []
+        for name in self.objectives:
+            key = OBJECTIVES[name][0]
+            values = [float(m[key]) for m in metrics]
+            mean = sum(values) / len(values) if values else math.inf
+            out.append(mean if math.isfinite(mean) else math.inf)
+        return out
+
+
+def damping_problem(controller: Any, rate_hz: float, minimum: float) -> str | None:
+    """Why the linearised sampled closed loop (dp_control/sampling.py: the controller on its
+    model, at every heading it checks) has a pole damped less than `minimum`, or None. A pole z
+    of the sampled loop is s = ln(z) / T of a continuous one, its damping ratio -Re(s) / |s|."""
+    import cmath
+
+    import numpy as np
+
+    from dp_common.sampled import HEADINGS
+    from dp_control.sampling import loop_matrix
+
+    dt = 1.0 / rate_hz
+    for psi in HEADINGS:
+        for z in np.linalg.eigvals(loop_matrix(controller.config, dt, psi)):
+            if abs(z) < 1e-12:
+                continue  # a dead-beat pole: no oscillation at all
+            s = cmath.log(complex(z)) / dt
+            zeta = -s.real / abs(s) if abs(s) > 0 else 1.0
+            if zeta < minimum:
+                return (
+                    f"the sampled closed loop at {rate_hz:g} Hz has a pole damped {zeta:.3f} "
+                    f"< {minimum:g} (heading {math.degrees(psi):g} deg; the damping bound)"
+                )
+    return None
+
+
+@dataclass
+class Counts:
+    simulated: int = 0
+    infeasible: int = 0
+    reasons: dict[str, int] = field(default_factory=dict)
+
+    def refused(self, reason: str) -> None:
+        self.infeasible += 1
+        short = condition_of(reason)
+        self.reasons[short] = self.reasons.get(short, 0) + 1
+
+
+MARKERS = (  # a refusal's words -> the condition it names
+    ("is unstable", "the sampled loop's stability"),
+    ("damping bound", "the damping bound"),
+    ("d / (3 m)", "PID's omega >= d / (3 m)"),
+    ("can carry", "the sample rate (a loop faster than it carries)"),
+)
+
+
+def condition_of(reason: str) -> str:
+    """The condition a refusal names (e.g. "the closed-loop condition K1 > I/2 of eq 18-19")."""
+    found = re.search(r"violates (the [^:]*?)(?::|$)", reason)
+    if found:
+        return found.group(1)
+    for marker, name in MARKERS:
+        if marker in reason:
+            return name
+    return reason[:80]
+
+
+def study_name(tuning: Tuning, seed: int, sampler: str, batch: int) -> str:
+    """Names the study by everything its trials depend on (a resume must be the same study)."""
+    text = json.dumps(
+        {
+            "data": tuning.data,
+            "law": tuning.law,
+            "objectives": tuning.objectives,
+            "seeds": tuning.seeds,
+            "gains": [g.__dict__ for g in tuning.space],
+            "seed": seed,
+            "sampler": sampler,
+            "batch": batch,
+        },
+        sort_keys=True,
+        default=str,
+    )
+    return f"{tuning.law}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
+
+
+def make_sampler(kind: str, seed: int, batch_number: int, population: int) -> Any:
+    import optuna
+
+    batch_seed = int.from_bytes(hashlib.sha256(f"{seed}:{batch_number}".encode()).digest()[:4])
+    if kind == "nsga2":
+        return optuna.samplers.NSGAIISampler(population_size=population, seed=batch_seed)
+    if kind == "tpe":
+        return optuna.samplers.TPESampler(seed=batch_seed, multivariate=True)
+    raise ValueError(f"sampler must be one of {SAMPLERS}, got {kind!r}")
+
+
+Cells = list[tuple[str, dict[str, dict[str, Any]]]]  # (name, node parameters) per seed
+Evaluate = Callable[[list[Cells]], list[list[dict[str, Any]]]]  # each job's results, in order
+
+
+def in_process(jobs: list[Cells]) -> list[list[dict[str, Any]]]:
+    """Every job (a candidate's seeds) as one batch of the ensemble core, here."""
+    from dp_hil.campaign.cell import run_batch
+
+    return [run_batch(job) for job in jobs]
+
+
+def on_dask(client: Any) -> Evaluate:
+    """Every job as one batch of the ensemble core on a worker of the client's cluster."""
+    from dp_hil.campaign.cell import run_batch
+
+    def evaluate(jobs: list[Cells]) -> list[list[dict[str, Any]]]:
+        futures = client.map(run_batch, jobs, pure=False)
+        return list(client.gather(futures))
+
+    return evaluate
+
+
+def tune(
+    tuning: Tuning,
+    trials: int,
+    out: Path,
+    evaluate: Evaluate,
+    seed: int = 1,
+    sampler: str = "nsga2",
+    batch: int = 8,
+    on_batch: Callable[[Any, Counts], None] | None = None,
+) -> tuple[Any, Counts]:
+    """Run the study to `trials` trials (resuming <out>/study.db); evaluate(jobs) runs each
+    job (a candidate's cells: name, params per seed) and gives their results in order."""
+    import optuna
+
+    if trials < 1:
+        raise ValueError(f"a budget of at least 1 trial, got {trials}")
+    if batch < 1:
+        raise ValueError(f"batch must be >= 1, got {batch}")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    out.mkdir(parents=True, exist_ok=True)
+    storage = f"sqlite:///{out / 'study.db'}"
+    name = study_name(tuning, seed, sampler, batch)
+    directions = [optuna.study.StudyDirection.MINIMIZE] * len(tuning.objectives)
+    counts = Counts()
+    study = optuna.create_study(
+        storage=storage, study_name=name, directions=directions, load_if_exists=True
+    )
+    done = [t for t in study.trials if t.state.is_finished()]
+    for t in study.trials:  # asked but never told (a batch cut in the middle): failed, and
+        # the study goes on from there (exactly reproducible: interrupted between batches)
+        if not t.state.is_finished():
+            study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+    for t in done:
+        if t.user_attrs.get("infeasible"):
+            counts.refused(str(t.user_attrs["infeasible"]))
+    counts.simulated = sum(1 for t in done if t.state == optuna.trial.TrialState.COMPLETE)
+    while len([t for t in study.trials if t.state.is_finished()]) < trials:
+        finished = len([t for t in study.trials if t.state.is_finished()])
+        size = min(batch, trials - finished)
+        study.sampler = make_sampler(sampler, seed, finished // batch, max(2, batch))
+        _one_batch(study, tuning, size, evaluate, counts)
+        if on_batch is not None:
+            on_batch(study, counts)
+    return study, counts
+
+
+def _one_batch(study: Any, tuning: Tuning, size: int, evaluate: Evaluate, counts: Counts) -> None:
+    import optuna
+
+    asked = []
+    for _ in range(size):
+        trial = study.ask()
+        values = {
+            name: trial.suggest_float(name, g.low, g.high, log=True)
+            for g in tuning.space
+            for name in g.names()
+        }
+        asked.append((trial, values))
+    jobs: list[Cells] = []
+    runnable = []
+    for trial, values in asked:
+        reason = tuning.infeasible(values)
+        if reason is not None:
+            counts.refused(reason)
+            trial.set_user_attr("infeasible", reason)
+            continue
+        runnable.append((trial, values))
+        jobs.append([_cell(tuning, values, s) for s in tuning.seeds])
+    results = evaluate(jobs) if jobs else []
+    outcomes = {id(t): got for (t, _), got in zip(runnable, results, strict=True)}
+    for trial, _ in asked:  # told in the order asked: the same trials whatever the timing
+        if trial.user_attrs.get("infeasible"):
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            continue
+        got = outcomes[id(trial)]
+        if not all(r.get("ok") for r in got):
+            trial.set_user_attr("error", next(r["error"] for r in got if not r.get("ok")))
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            continue
+        counts.simulated += 1
+        study.tell(trial, tuning.objectives_of([r["metrics"] for r in got]))
+
+
+def _cell(tuning: Tuning, values: Mapping[str, float], seed: int) -> tuple[str, Any]:
+    scn = scenario_from_dict(tuning.candidate_data(values, seed))
+    return scn.name, scn.params
+
+
+def front(study: Any) -> list[Any]:
+    """The Pareto front's trials, by their first objective."""
+    return sorted(study.best_trials, key=lambda t: t.values[0])
+
+
+def knee(trials: Sequence[Any]) -> Any:
+    """The front's trial nearest the utopia point once each objective is scaled to [0, 1] over
+    the front (a front of one: that one)."""
+    if not trials:
+        raise ValueError("no feasible candidate was simulated: the front is empty")
+    columns = list(zip(*(t.values for t in trials), strict=True))
+    lows = [min(c) for c in columns]
+    spans = [(max(c) - min(c)) or 1.0 for c in columns]
+
+    def distance(t: Any) -> float:
+        return math.hypot(*((v - lo) / s for v, lo, s in zip(t.values, lows, spans, strict=True)))
+
+    return min(trials, key=distance)
+
+
+def held_out(
+    tuning: Tuning, candidates: Mapping[str, Mapping[str, float] | None], evaluate: Evaluate
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Each candidate (None: the scenario's own gains, as hand-tuned) on the held-out seeds the
+    search never saw: label -> objective -> the mean and its 95 % interval (campaign summary's
+    stats), in the objective's report unit; a failed run is an error naming it."""
+    from dp_hil.campaign.summary import stats
+
+    labels = list(candidates)
+    jobs = []
+    for label in labels:
+        values = candidates[label]
+        jobs.append([_own_cell(tuning, values, s) for s in tuning.held_out])
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for label, results in zip(labels, evaluate(jobs), strict=True):
+        bad = [r["error"] for r in results if not r.get("ok")]
+        if bad:
+            raise ValueError(f"{label} on the held-out seeds: {bad[0]}")
+        out[label] = {}
+        for name in tuning.objectives:
+            key, _, scale = OBJECTIVES[name]
+            out[label][name] = stats([scale * float(r["metrics"][key]) for r in results])
+    return out
+
+
+def _own_cell(tuning: Tuning, values: Mapping[str, float] | None, seed: int) -> tuple[str, Any]:
+    if values is not None:
+        return _cell(tuning, values, seed)
+    data = merged(dict(tuning.data), {**SPACES[tuning.law].choose, "environment": {"seed": seed}})
+    scn = scenario_from_dict(data)
+    return scn.name, scn.params
+
+
+def tuned_data(tuning: Tuning, values: Mapping[str, float], name: str) -> dict[str, Any]:
+    """The scenario with the law and these gains: what `dp-hil run` takes (its own seed)."""
+    data = tuning.candidate_data(values, int(_seed_of(tuning.data)))
+    return {**data, "name": name}
+
+
+def _seed_of(data: Mapping[str, Any]) -> int:
+    environment = data.get("environment")
+    if isinstance(environment, Mapping) and "seed" in environment:
+        return int(environment["seed"])
+    return 0

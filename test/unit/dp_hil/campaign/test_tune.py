@@ -1,0 +1,165 @@
+"""Tuning with guarantees (dp_hil/campaign/tune.py): the stability conditions refuse a candidate
+before it is simulated; a study is a function of its seed and batch, interrupted or not; the
+knee is the front's point nearest the utopia point; bad input refused by name."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+import yaml
+
+from dp_hil.campaign.tune import (
+    DOFS,
+    Counts,
+    Tuning,
+    front,
+    in_process,
+    knee,
+    tune,
+)
+from dp_hil.cli import main
+from dp_hil.scenario.scenario import read_scenario_data, scenario_from_dict
+from test.paths import SCENARIOS
+
+PAPER = read_scenario_data(SCENARIOS / "paper.yaml")
+SHORT = {**PAPER, "duration_s": 1.0, "rate_hz": 20.0}
+
+
+def tuning(**kwargs: Any) -> Tuning:
+    values: dict[str, Any] = {
+        "data": SHORT,
+        "law": "backstepping",
+        "objectives": ("position_rms", "thrust_variation"),
+        "seeds": (1, 2),
+        "held_out": (3,),
+    }
+    return Tuning(**{**values, **kwargs})
+
+
+def per_dof(**gains: float) -> dict[str, float]:
+    return {f"{k}.{dof}": v for k, v in gains.items() for dof in ("surge", "sway", "yaw")}
+
+
+def test_the_papers_conditions_refuse_a_candidate_before_it_is_simulated() -> None:
+    t = tuning()
+    assert t.infeasible(per_dof(K0=5.0, K1=2.0, K2=7.0)) is None  # the paper's gains
+    assert "eq 18-19" in (t.infeasible(per_dof(K0=5.0, K1=0.2, K2=7.0)) or "")  # K1 > I/2
+    assert "eq 18-19" in (t.infeasible(per_dof(K0=5.0, K1=2.0, K2=0.6)) or "")  # K2 > I
+    assert "eq 11" in (t.infeasible(per_dof(K0=0.3, K1=2.0, K2=7.0)) or "")  # the observer's
+
+
+def test_pids_bandwidth_is_bounded_by_the_vessel_the_sample_rate_and_the_damping() -> None:
+    t = tuning(law="pid")
+    assert t.infeasible(per_dof(omega=0.5)) is None
+    assert "d / (3 m)" in (t.infeasible(per_dof(omega=0.011)) or "")  # kd < 0 below it
+    slow = tuning(law="pid", data={**SHORT, "rate_hz": 5.0})
+    assert "is unstable" in (slow.infeasible(per_dof(omega=4.0)) or "")  # the sampled loop
+    # stable at 5 Hz, but its poles damped less than 0.9: a stricter bound refuses it
+    assert slow.infeasible(per_dof(omega=1.0)) is None
+    strict = tuning(law="pid", data={**SHORT, "rate_hz": 5.0}, min_damping=0.9)
+    assert "damping bound" in (strict.infeasible(per_dof(omega=1.0)) or "")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "reason"),
+    [
+        ({"objectives": ("position_rms", "speed")}, "unknown objective 'speed'"),
+        ({"objectives": ("position_rms",)}, "choose 2 or 3 different objectives"),
+        ({"law": "mpc"}, "unknown law 'mpc'"),
+        ({"gains": ("K9",)}, "unknown gain 'K9' of backstepping"),
+        ({"ranges": {"K1": (2.0, 1.0)}}, "K1: need 0 < LOW < HIGH"),
+        ({"held_out": (2,)}, "held-out seeds must be others"),
+    ],
+)
+def test_bad_input_is_refused_by_name(kwargs: dict[str, Any], reason: str) -> None:
+    with pytest.raises(ValueError, match=reason):
+        tuning(**kwargs)
+
+
+def test_a_space_without_a_feasible_candidate_is_refused_before_any_trial() -> None:
+    with pytest.raises(ValueError, match=r"no feasible candidate: .*eq 18-19"):
+        tuning(ranges={"K1": (0.01, 0.4)}).probe()
+    tuning().probe()  # the default space holds the paper's gains
+
+
+def test_a_budget_of_zero_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="a budget of at least 1 trial"):
+        tune(tuning(), 0, tmp_path, in_process)
+
+
+def test_the_same_seed_gives_the_same_trials_interrupted_or_not(tmp_path: Path) -> None:
+    t = tuning(ranges={"K1": (0.3, 5.0)})  # some candidates break eq 18-19: never simulated
+    whole, counts = tune(t, 6, tmp_path / "whole", in_process, seed=7, batch=3)
+    tune(t, 3, tmp_path / "parts", in_process, seed=7, batch=3)  # interrupted after a batch
+    resumed, again = tune(t, 6, tmp_path / "parts", in_process, seed=7, batch=3)
+
+    def trials(study: Any) -> list[tuple[Any, ...]]:
+        return [(t.params, t.values, t.state) for t in study.trials]
+
+    assert trials(resumed) == trials(whole)
+    assert counts.simulated + counts.infeasible == 6
+    assert (again.simulated, again.infeasible) == (counts.simulated, counts.infeasible)
+    infeasible = [t for t in whole.trials if t.user_attrs.get("infeasible")]
+    assert len(infeasible) == counts.infeasible
+    assert all("eq 18-19" in t.user_attrs["infeasible"] for t in infeasible)
+    assert all(t.values is None for t in infeasible)  # refused, not simulated
+    assert front(whole)  # and the feasible ones made a front
+
+
+def test_the_knee_is_the_fronts_point_nearest_the_utopia_point() -> None:
+    points = [SimpleNamespace(values=v) for v in ([1.0, 10.0], [2.0, 3.0], [5.0, 1.0])]
+    # scaled: (0, 1), (0.25, 0.22), (1, 0): the middle one is nearest (0, 0)
+    assert knee(points) is points[1]
+    with pytest.raises(ValueError, match="front is empty"):
+        knee([])
+
+
+def test_dp_hil_tune_writes_the_front_the_knee_and_the_held_out_comparison(
+    tmp_path: Path,
+) -> None:
+    argv = ["tune", str(SCENARIOS / "paper.yaml"), "--law", "pid", "--trials", "4",
+            "--seeds", "1", "--held-out", "2", "--duration", "1", "--rate-hz", "20",
+            "--range", "omega=0.1:1", "--workers", "1", "--batch", "2",
+            "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    data = json.loads((tmp_path / "front.json").read_text())
+    assert data["simulated"] + data["infeasible"] == 4 and data["front"]
+    assert data["held_out_seeds"] == [2, 3] and set(data["held_out"]) == {"knee", "scenario's own"}
+    knee_scenario = yaml.safe_load((tmp_path / "knee.yaml").read_text())
+    assert knee_scenario["control_law"] == "pid"
+    assert knee_scenario["pid"]["omega"] == [data["knee"]["params"][f"omega.{d}"] for d in DOFS]
+    assert scenario_from_dict(knee_scenario).controller is not None  # dp-hil run takes it
+    assert "Held out (seeds 2, 3, never searched)" in (tmp_path / "tune.md").read_text()
+    assert (tmp_path / "front.png").read_bytes()[:4] == b"\x89PNG"
+    # the same study again: resumed from its store, nothing asked anew
+    assert main(argv) == 0
+    assert json.loads((tmp_path / "front.json").read_text())["trials"] == data["trials"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--objectives", "position_rms,speed"], "unknown objective 'speed'"),
+        (["--gains", "K7"], "unknown gain 'K7' of backstepping"),
+        (["--trials", "0"], "a budget of at least 1 trial"),
+        (["--range", "K1=0.01:0.4"], "the search space holds no feasible candidate"),
+        (["--range", "K1=fast"], "expected GAIN=LOW:HIGH"),
+    ],
+)
+def test_bad_tuning_input_is_one_line_exit_2(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert main(["tune", str(SCENARIOS / "paper.yaml"), *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and err.count("\n") == 0
+
+
+def test_a_refusal_is_counted_by_the_condition_it_names() -> None:
+    counts = Counts()
+    for values in (per_dof(K0=5.0, K1=0.2, K2=7.0), per_dof(K0=5.0, K1=0.3, K2=7.0)):
+        counts.refused(tuning().infeasible(values) or "")
+    assert counts.reasons == {"the closed-loop condition K1 > I/2 of eq 18-19": 2}
