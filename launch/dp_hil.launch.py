@@ -93,6 +93,53 @@ def _beside(name: str, namespace: LaunchConfiguration, env: dict[str, str]) -> N
     )
 
 
+ARGUMENTS = (  # name, default (None: computed at launch), description
+    ("namespace", "cs2", "vessel namespace (topics under it)"),
+    ("params_file", None, "ROS parameter file (default: the paper scenario, holding position)"),
+    ("record", "false", "true: record a bag; the plant starts when the recorder listens"),
+    ("bag", None, "bag directory to create (default: new per launch)"),
+    ("foxglove", "false", "true: serve the Foxglove live view"),
+    ("foxglove_port", "8765", "its WebSocket port"),
+    ("nmea", "false", "true: the sensors as NMEA 0183 (UDP)"),
+    ("nmea_port", "10110", "its UDP port"),
+    ("rt_priority", "auto", "SCHED_FIFO priority of the four nodes (auto: 10 in realtime, 0 in "
+     "lockstep, from the params file; 0: normal scheduling)"),
+    ("on_departure", "restore", "a node that leaves active unasked: restore it, or report it only"),
+)  # fmt: skip
+
+
+def _arguments(default_params: str) -> list[DeclareLaunchArgument]:
+    defaults = {"params_file": default_params, "bag": time.strftime("dp_hil_%Y_%m_%d-%H_%M_%S")}
+    return [
+        DeclareLaunchArgument(name, default_value=defaults.get(name, default), description=text)
+        for name, default, text in ARGUMENTS
+    ]
+
+
+def _managers(
+    namespace: LaunchConfiguration, record: LaunchConfiguration, env: dict[str, str]
+) -> list[Node]:
+    """lifecycle_manager, bringing up the loop (and the recorder, when it records)."""
+    return [
+        Node(
+            package=PACKAGE,
+            executable=MANAGER,
+            name=MANAGER,
+            namespace=namespace,
+            parameters=[
+                {
+                    "node_names": [*EXECUTABLES, *extra],
+                    "on_departure": LaunchConfiguration("on_departure"),
+                }
+            ],
+            output="screen",
+            additional_env=env,
+            condition=condition,
+        )
+        for extra, condition in (((), UnlessCondition(record)), ((RECORDER,), IfCondition(record)))
+    ]
+
+
 def generate_launch_description() -> LaunchDescription:
     default_params = os.path.join(get_package_share_directory(PACKAGE), "config", PARAMS_FILE)
     namespace = LaunchConfiguration("namespace")
@@ -143,65 +190,10 @@ def generate_launch_description() -> LaunchDescription:
         condition=IfCondition(record),
         on_exit=Shutdown(reason="the recorder exited"),  # a run asked to record is not run bare
     )
-    managers = [
-        Node(
-            package=PACKAGE,
-            executable=MANAGER,
-            name=MANAGER,
-            namespace=namespace,
-            parameters=[
-                {
-                    "node_names": [*EXECUTABLES, *extra],
-                    "on_departure": LaunchConfiguration("on_departure"),
-                }
-            ],
-            output="screen",
-            additional_env=local_dds,
-            condition=condition,
-        )
-        for extra, condition in (((), UnlessCondition(record)), ((RECORDER,), IfCondition(record)))
-    ]
+    managers = _managers(namespace, record, local_dds)
     return LaunchDescription(
         [
-            DeclareLaunchArgument(
-                "namespace", default_value="cs2", description="vessel namespace (topics under it)"
-            ),
-            DeclareLaunchArgument(
-                "params_file",
-                default_value=default_params,
-                description="ROS parameter file (default: the paper scenario, holding position)",
-            ),
-            DeclareLaunchArgument(
-                "record",
-                default_value="false",
-                description="true: record a bag; the plant starts when the recorder listens",
-            ),
-            DeclareLaunchArgument(
-                "bag",
-                default_value=time.strftime("dp_hil_%Y_%m_%d-%H_%M_%S"),
-                description="bag directory to create (default: new per launch)",
-            ),
-            DeclareLaunchArgument(
-                "foxglove", default_value="false", description="true: serve the Foxglove live view"
-            ),
-            DeclareLaunchArgument(
-                "foxglove_port", default_value="8765", description="its WebSocket port"
-            ),
-            DeclareLaunchArgument(
-                "nmea", default_value="false", description="true: the sensors as NMEA 0183 (UDP)"
-            ),
-            DeclareLaunchArgument("nmea_port", default_value="10110", description="its UDP port"),
-            DeclareLaunchArgument(
-                "rt_priority",
-                default_value="auto",
-                description="SCHED_FIFO priority of the four nodes (auto: 10 in realtime, 0 in "
-                "lockstep, from the params file; 0: normal scheduling)",
-            ),
-            DeclareLaunchArgument(
-                "on_departure",
-                default_value="restore",
-                description="a node that leaves active unasked: restore it, or report it only",
-            ),
+            *_arguments(default_params),
             recorder,
             foxglove,
             nmea,

@@ -141,12 +141,14 @@ class Tuning:
             reasons.append(reason)
         raise ValueError(f"the search space holds no feasible candidate: {reasons[-1]}")
 
-    def candidate_data(self, values: Mapping[str, float], seed: int) -> dict[str, Any]:
-        """The scenario data of a candidate (parameter name -> value) on one seed."""
+    def candidate_data(self, values: Mapping[str, float] | None, seed: int) -> dict[str, Any]:
+        """The scenario data of a candidate (parameter name -> value; None: the scenario's own
+        gains) on one seed."""
         sections: dict[str, dict[str, list[float]]] = {}
         for gain in self.space:
-            vector = [float(values[name]) for name in gain.names()]
-            sections.setdefault(gain.section, {})[gain.key] = vector
+            if values is not None:
+                vector = [float(values[name]) for name in gain.names()]
+                sections.setdefault(gain.section, {})[gain.key] = vector
         law = SPACES[self.law].choose
         return merged(merged(dict(self.data), {**law, **sections}), {"environment": {"seed": seed}})
 
@@ -363,7 +365,7 @@ def _one_batch(study: Any, tuning: Tuning, size: int, evaluate: Evaluate, counts
         study.tell(trial, tuning.objectives_of([r["metrics"] for r in got]))
 
 
-def _cell(tuning: Tuning, values: Mapping[str, float], seed: int) -> tuple[str, Any]:
+def _cell(tuning: Tuning, values: Mapping[str, float] | None, seed: int) -> tuple[str, Any]:
     scn = scenario_from_dict(tuning.candidate_data(values, seed))
     return scn.name, scn.params
 
@@ -400,7 +402,7 @@ def held_out(
     jobs = []
     for label in labels:
         values = candidates[label]
-        jobs.append([_own_cell(tuning, values, s) for s in tuning.held_out])
+        jobs.append([_cell(tuning, values, s) for s in tuning.held_out])
     out: dict[str, dict[str, dict[str, float]]] = {}
     for label, results in zip(labels, evaluate(jobs), strict=True):
         bad = [r["error"] for r in results if not r.get("ok")]
@@ -411,14 +413,6 @@ def held_out(
             key, _, scale = OBJECTIVES[name]
             out[label][name] = stats([scale * float(r["metrics"][key]) for r in results])
     return out
-
-
-def _own_cell(tuning: Tuning, values: Mapping[str, float] | None, seed: int) -> tuple[str, Any]:
-    if values is not None:
-        return _cell(tuning, values, seed)
-    data = merged(dict(tuning.data), {**SPACES[tuning.law].choose, "environment": {"seed": seed}})
-    scn = scenario_from_dict(data)
-    return scn.name, scn.params
 
 
 def tuned_data(tuning: Tuning, values: Mapping[str, float], name: str) -> dict[str, Any]:
