@@ -162,6 +162,7 @@ class GraphRun:
         self.ns = options.namespace
         self.procs: dict[str, NodeProcess] = {}
         self.codes: dict[str, int] = {}
+        self.tails: dict[str, str] = {}  # the last lines of a node's log that exited badly
         self.respawns: dict[str, int] = {}
         self.pending: list[str] = []  # exited, to respawn
         self.gone: set[str] = set()  # exited, the run continues without them
@@ -266,6 +267,7 @@ class GraphRun:
             plant = self.params["plant"]
             node_params["commands_udp"] = {
                 "port": self.command_port, "thrusters.names": plant["thrusters.names"],
+                "lockstep": o.lockstep,
             }  # fmt: skip
             self.viewers.append("commands_udp")
         for name in self.viewers:
@@ -580,11 +582,15 @@ class GraphRun:
             )
         except LifecycleError as exc:
             raise RunError(f"end of run: {exc}") from exc
+        procs = dict(self.procs)
         recorder = self.procs.pop("recorder", None)
         if recorder is not None:
             self.codes.update(stop_nodes([recorder], RECORDER_STOP_TIMEOUT_S))
         self.codes.update(stop_nodes(list(self.procs.values())))
         self.procs = {}
+        for name, proc in procs.items():  # what a node said before it failed, for the error
+            if self.codes.get(name):
+                self.tails[name] = proc.tail()
 
     def stop_everything(self) -> None:
         """Whatever happened: no process left, the launcher's node gone from the graph."""
@@ -610,7 +616,10 @@ class GraphRun:
     def collect(self) -> RunResult:
         failed = {name: code for name, code in self.codes.items() if code != 0}
         if failed:
-            raise RunError(f"nodes did not exit cleanly: {failed} (logs in {self.log_dir})")
+            said = "".join(
+                f"\n{name}'s log ends:\n{self.tails[name]}" for name in failed if name in self.tails
+            )
+            raise RunError(f"nodes did not exit cleanly: {failed} (logs in {self.log_dir}){said}")
         recording: dict[str, Any] = {"bag": str(self.out / "bag") if self.options.record else None}
         samples = self.mon.raw
         if self.options.record:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -23,6 +24,9 @@ from dp_hil.ros.roster import module_of
 DISCOVERY_PROFILE = Path(__file__).with_name("fastdds_discovery.xml")
 PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 STOP_TIMEOUT_S = 10.0
+# the UDP ports the launcher gives its own links (NMEA, the command datagram): below 7400, the
+# first DDS port (RTPS: 7400 + 250 domain + ...), above the privileged ones and the common few
+LAUNCHER_PORTS = (2000, 7400)
 _PR_SET_PDEATHSIG = 1
 
 
@@ -34,7 +38,8 @@ class NodeProcess:
     log: TextIO
 
     def tail(self, lines: int = 15) -> str:
-        self.log.flush()
+        if not self.log.closed:
+            self.log.flush()
         text = self.log_path.read_text(errors="replace").splitlines()
         return "\n".join(f"    {line}" for line in text[-lines:])
 
@@ -56,6 +61,9 @@ def ros_environment(
         env["ROS_DOMAIN_ID"] = str(domain_id)
     env[RT_PRIORITY_ENV] = str(rt_priority)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    env.setdefault(
+        "PYTHONFAULTHANDLER", "1"
+    )  # a crash in the middleware: its Python stack in the log
     return env
 
 
@@ -96,11 +104,20 @@ def start_node(
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
-    """A UDP port nothing listens on now (the system's choice: parallel runs never share one)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind((host, 0))
-        port: int = sock.getsockname()[1]
-    return port
+    """A UDP port nothing listens on now, below DDS's port space: RTPS maps domain d to ports
+    from 7400 + 250 d (discovery goes to a range of them for every participant id, from
+    processes' ephemeral ports), so a port the system would choose (32768 and up) can be one
+    the run's own domain announces itself to, and a stranger's datagrams arrive on it."""
+    chooser = random.Random()
+    for _ in range(64):
+        port = chooser.randrange(*LAUNCHER_PORTS)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind((host, port))
+            except OSError:
+                continue  # in use: another
+        return port
+    raise RuntimeError(f"no free UDP port in {LAUNCHER_PORTS} on {host}")
 
 
 def die_with_parent() -> None:

@@ -79,3 +79,55 @@ def test_bad_parameters_are_refused_by_name(ros: tuple[Any, Any]) -> None:
         CommandUdpNode(
             context=ctx, namespace=NS, parameter_overrides=parameters(stranger_action="kill")
         )
+
+
+def test_noise_makes_no_one_the_dp_computer_and_lockstep_waits_for_its_sample(
+    ros: tuple[Any, Any],
+) -> None:
+    """Datagrams that are no command (here a DDS packet's first bytes, as the discovery of a
+    domain whose ports reach this one sends them) are invalid from anyone and leave the first
+    valid sender the DP computer; in lockstep a command that overtakes its sample goes on with
+    that sample, never with the one already answered."""
+    ctx, executor = ros
+    port = free_udp_port()
+    bridge = CommandUdpNode(
+        context=ctx, namespace=NS, parameter_overrides=parameters(port=port, lockstep=True)
+    )
+    executor.add_node(bridge)
+    probe = Probe(ctx, executor, NS)
+    commands = probe.listen(JointState, "thrust/command")
+    sample = probe.pub(PoseWithCovarianceStamped, "sensors/pose")
+    probe.wait_matched(executor, sample)
+    noise = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    dpc = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+
+    def send(sock: socket.socket, text: bytes) -> None:
+        sock.sendto(text, ("127.0.0.1", port))
+
+    def publish_sample(stamp: int) -> None:
+        sample.publish(sensor_pose_msg([0.0, 0.0, 0.0], [0.1, 0.1, 0.01], stamp))
+
+    send(noise, b"RTPS\x02\x03\x01\x0f" + bytes(12))
+    assert spin_until(executor, lambda: bridge.counts["invalid"] == 1, 5.0)
+    assert bridge.sender is None and "from 127.0.0.1:" in bridge.last_error
+    send(dpc, encode(0, NAMES, [1.0, 0.0, 0.0]).encode())  # before sample 0: held for it
+    assert spin_until(executor, lambda: bridge.counts["held"] == 1, 5.0)
+    assert bridge.sender == ("127.0.0.1", dpc.getsockname()[1]) and not commands
+    publish_sample(0)
+    assert spin_until(executor, lambda: len(commands) == 1, 5.0)
+    publish_sample(20_000_000)
+    assert spin_until(executor, lambda: bridge.sample_stamp == 20_000_000, 5.0)
+    send(dpc, encode(1, NAMES, [2.0, 0.0, 0.0]).encode())  # sample 1 seen: at once
+    assert spin_until(executor, lambda: len(commands) == 2, 5.0)
+    send(dpc, encode(2, NAMES, [3.0, 0.0, 0.0]).encode())  # overtakes sample 2: held
+    send(noise, b"RTPS\x02\x03\x01\x0f" + bytes(12))
+    assert spin_until(executor, lambda: bridge.counts["held"] == 2, 5.0)
+    assert bridge.counts["stranger"] == 0 and len(commands) == 2
+    publish_sample(40_000_000)
+    assert spin_until(executor, lambda: len(commands) == 3, 5.0)
+    assert [stamp_ns(c) for c in commands] == [0, 20_000_000, 40_000_000]
+    assert [c.effort[0] for c in commands] == [1.0, 2.0, 3.0]
+    for sock in (noise, dpc):
+        sock.close()
+    bridge.close()
+    bridge.destroy_node()
