@@ -42,6 +42,9 @@ class Heading:
     std: float
 
 
+WAIT_FIXES = 2  # a fix waits for its heading while at most this many newer fixes came
+
+
 @dataclass
 class RosSensors:
     """NavSatFix + Imu (or Odometry) in, (stamp, eta or None, std) samples out."""
@@ -51,7 +54,8 @@ class RosSensors:
     heading_std_rad: float = math.radians(0.1)  # an Imu that states no orientation covariance
     counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(COUNTS, 0))
     _headings: list[Heading] = field(default_factory=list)
-    _pending: tuple[int, tuple[float, float, float] | None] | None = None  # a fix, its heading due
+    # the fixes waiting for their heading (stamp, (north, east, std) or None: no fix), in order
+    _pending: list[tuple[int, tuple[float, float, float] | None]] = field(default_factory=list)
     _gate: FixGate | None = None
 
     def __post_init__(self) -> None:
@@ -67,15 +71,14 @@ class RosSensors:
         covariance: Sequence[float],
         covariance_type: int,
     ) -> list[tuple[int, Eta | None, Std]]:
-        """A NavSatFix; the samples it completes (the one before it, waiting for its heading,
-        goes with the latest heading before it)."""
-        out = self._flush()
+        """A NavSatFix; the samples now complete, in stamp order (one waiting for its heading
+        goes with the latest heading before it once more than WAIT_FIXES newer fixes came)."""
         if status <= NAVSAT_NO_FIX:
             self.counts["no_fix"] += 1
-            self._pending = (stamp, None)
+            self._pending.append((stamp, None))
         elif not (math.isfinite(lat) and math.isfinite(lon) and abs(lat) <= 90.0):
             self.counts["malformed"] += 1
-            self._pending = (stamp, None)
+            self._pending.append((stamp, None))
         else:
             north, east = self.datum.local(lat, lon)
             std = self.checks.default_std_m
@@ -84,15 +87,13 @@ class RosSensors:
                 std = math.sqrt(variance) if math.isfinite(variance) and variance > 0 else std
             assert self._gate is not None
             fine = self._gate.passes(stamp * 1e-9, north, east, std)
-            self._pending = (stamp, (north, east, std) if fine else None)
-        if self._pending[1] is None or any(h.stamp >= stamp for h in self._headings):
-            out += self._flush()  # no fix needs no heading; a fix whose heading is in goes
-        return out
+            self._pending.append((stamp, (north, east, std) if fine else None))
+        return self._ready()
 
     def imu(
         self, stamp: int, frame_id: str, q: Sequence[float], covariance: Sequence[float]
     ) -> list[tuple[int, Eta | None, Std]]:
-        """An Imu (its orientation the heading); the fix waiting for it, if it completes one."""
+        """An Imu (its orientation the heading); the samples it completes, in stamp order."""
         x, y, z, w = (float(v) for v in q)
         no_data = len(covariance) > 0 and covariance[0] == -1.0
         tilt = math.hypot(x, y)
@@ -115,15 +116,24 @@ class RosSensors:
         )
         self._headings.append(Heading(stamp, psi, std))
         del self._headings[:-50]
-        if self._pending is not None and stamp >= self._pending[0]:
-            return self._flush()
-        return []
+        return self._ready()
 
-    def _flush(self) -> list[tuple[int, Eta | None, Std]]:
-        if self._pending is None:
-            return []
-        stamp, fix = self._pending
-        self._pending = None
+    def _ready(self) -> list[tuple[int, Eta | None, Std]]:
+        """The waiting samples now complete, oldest first: one without a fix at once, a fix once
+        its heading is in (an Imu stamped at or after it: the two topics arrive in either
+        order), or once more than WAIT_FIXES newer fixes came without it."""
+        out = []
+        while self._pending:
+            stamp, fix = self._pending[0]
+            heading_in = any(h.stamp >= stamp for h in self._headings)
+            if fix is not None and not heading_in and len(self._pending) - 1 <= WAIT_FIXES:
+                break
+            out += self._sample(*self._pending.pop(0))
+        return out
+
+    def _sample(
+        self, stamp: int, fix: tuple[float, float, float] | None
+    ) -> list[tuple[int, Eta | None, Std]]:
         before = [h for h in self._headings if h.stamp <= stamp]
         if fix is None:
             return [(stamp, None, (1.0, 1.0, self.heading_std_rad))]

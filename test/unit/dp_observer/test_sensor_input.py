@@ -76,8 +76,26 @@ def test_bad_drivers_input_is_a_sample_without_a_fix_and_counted() -> None:
 def test_a_fix_without_any_heading_before_it_is_no_sample() -> None:
     s = RosSensors(DATUM)
     assert fix_at(s, 0, 0.0, 0.0) == []
-    [(_, eta, _)] = fix_at(s, 10, 0.0, 0.0)  # the next fix: the first goes without heading
-    assert eta is None and s.counts["bad_heading"] == 1
+    assert fix_at(s, 10, 0.0, 0.0) == []  # its heading may still come (the topics race)
+    assert fix_at(s, 20, 0.0, 0.0) == []
+    # a third newer fix (more than WAIT_FIXES) and still none: the first goes without heading
+    [(stamp, eta, _)] = fix_at(s, 30, 0.0, 0.0)
+    assert stamp == 0 and eta is None and s.counts["bad_heading"] == 1
+
+
+def test_a_heading_that_comes_after_the_next_fix_still_goes_with_its_own() -> None:
+    """NavSatFix and Imu are two topics: under load the Imu of sample k can arrive after the
+    fix of k + 1; each fix still takes the heading of its own stamp, and the samples come out
+    in stamp order."""
+    s = RosSensors(DATUM)
+    s.imu(0, "imu_link", enu(0.1), [0.0] * 9)
+    assert fix_at(s, 0, 0.0, 0.0)[0][1] is not None
+    assert fix_at(s, 10, 1.0, 0.0) == []
+    assert fix_at(s, 20, 2.0, 0.0) == []  # before the Imu of 10
+    [(t1, eta1, _)] = s.imu(10, "imu_link", enu(0.2), [0.0] * 9)
+    [(t2, eta2, _)] = s.imu(20, "imu_link", enu(0.3), [0.0] * 9)
+    assert (t1, t2) == (10, 20) and eta1 is not None and eta2 is not None
+    assert (eta1[2], eta2[2]) == pytest.approx((0.2, 0.3))
 
 
 @pytest.mark.parametrize(
