@@ -109,7 +109,9 @@ def _mapping(value: Any, where: str) -> Mapping[str, Any]:
     return value
 
 
-def _limits(data: dict[str, Any], limits: Any, where: str) -> dict[str, Any]:
+def with_thrust_limits(data: dict[str, Any], limits: Any, where: str) -> dict[str, Any]:
+    """The scenario data with its vessel's thrusters limited to these [N], and the allocator's
+    planned limits alike; ValueError naming `where` when they do not fit its thrusters."""
     if not isinstance(limits, list) or not all(isinstance(v, int | float) for v in limits):
         raise ValueError(f"{where}: expected a list of thrust limits [N], got {limits!r}")
     thrusters = (data.get("vessel") or {}).get("thrusters")
@@ -181,7 +183,7 @@ def _expand(spec: Any, path: Path) -> Campaign:
         for axis in names:
             where = f"axes.{axis}.{labels[axis]}"
             if axis == "thrust_limits_N":
-                data = _limits(data, picked[axis], where)
+                data = with_thrust_limits(data, picked[axis], where)
             elif axis == "seed":
                 data = merged(data, {"environment": {"seed": picked[axis]}})
             elif axis != "scenario":

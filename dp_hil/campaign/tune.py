@@ -4,14 +4,16 @@ constraints checked before anything is simulated.
 
 A candidate is a value per DOF (surge, sway, yaw) of each gain of the law's space (`SPACES`):
 backstepping + observer K1, K2 (eq 12-15) and the observer's K0 (eq 7-8); PID its bandwidth
-omega (the triple-pole design of dp_control/pid.py). It is built through the nodes' contracts
+omega (the triple-pole design of dp_control/pid.py); with measured sensors, for either law, the
+passive observer's bandwidth too (one value). It is built through the nodes' contracts
 first, so the paper's conditions (eq 11: lambda_min(K0) above its bound; eq 18-19: K1 > I/2,
 K2 > I, K0 > I, scaled to the vessel; the observer within the sample rate), PID's (positive
 omega above d / 3m, or kd < 0) and both laws' sampled-loop stability (dp_control/sampling.py)
 refuse it by name, and then the damping bound: every pole of the linearised sampled closed loop
 damped at least `min_damping` (0.1). Such a candidate is told to the optimiser as failed,
-never simulated, and counted. A feasible one runs on the ensemble core (one batch of its seeds: each
-the scenario's environment seed) and its objectives are the means over the seeds.
+never simulated, and counted. A feasible one runs on the ensemble core (one batch of its seas
+on its seeds: each the scenario's environment seed) and its objectives are the means over them;
+one the sampler asks for again is told its stored values, not simulated again.
 
 Optuna (NSGA-II, or TPE) keeps the study in <out>/study.db (SQLite), so an interrupted study
 resumes. Trials are asked `batch` at a time (the parallel work, on Dask), told in the order they
@@ -41,6 +43,9 @@ OBJECTIVES: dict[str, tuple[str, str, float]] = {
 }
 DOFS = ("surge", "sway", "yaw")
 SAMPLERS = ("nsga2", "tpe")
+KNEE_WITHIN = 3.0  # the knee: of the front's part within 3 x the best first objective
+Cells = list[tuple[str, dict[str, dict[str, Any]]]]  # (name, node parameters) per run
+Evaluate = Callable[[list[Cells]], list[list[dict[str, Any]]]]  # each job's results, in order
 
 
 @dataclass(frozen=True)
@@ -52,9 +57,10 @@ class Gain:
     key: str
     low: float
     high: float
+    per_dof: bool = True  # else one value (e.g. the estimator's bandwidth)
 
     def names(self) -> list[str]:
-        return [f"{self.key}.{dof}" for dof in DOFS]
+        return [f"{self.key}.{dof}" for dof in DOFS] if self.per_dof else [self.key]
 
 
 @dataclass(frozen=True)
@@ -65,6 +71,9 @@ class Law:
     gains: tuple[Gain, ...]
 
 
+# The passive observer's bandwidth (dp_observer/estimator.py), searched beside either law's
+# gains when the scenario measures its sensors (with ideal ones there is no estimator)
+ESTIMATOR = Gain("estimator", "bandwidth_rad_s", 0.2, 3.0, per_dof=False)
 SPACES: dict[str, Law] = {
     "backstepping": Law(
         {"control_law": "backstepping", "observer": "nonlinear"},
@@ -74,18 +83,28 @@ SPACES: dict[str, Law] = {
             Gain("gains", "K0", 0.8, 50.0),
             Gain("gains", "K1", 0.4, 20.0),
             Gain("gains", "K2", 0.8, 50.0),
+            ESTIMATOR,
         ),
     ),
-    "pid": Law({"control_law": "pid", "observer": "none"}, (Gain("pid", "omega", 0.02, 2.0),)),
+    "pid": Law(
+        {"control_law": "pid", "observer": "none"}, (Gain("pid", "omega", 0.02, 2.0), ESTIMATOR)
+    ),
 }
+
+
+def measured(data: Mapping[str, Any]) -> bool:
+    """Whether a scenario's control side gets measured sensors (and so runs the estimator)."""
+    sensors = data.get("sensors", "ideal")
+    return isinstance(sensors, Mapping) and not sensors.get("ideal", False)
 
 
 @dataclass(frozen=True)
 class Tuning:
-    """What a study searches: the base scenario data, the law, the objectives (2 or 3, each
-    minimised), the seeds of the search and the held-out ones."""
+    """What a study searches: the base scenario data of each sea (label -> data; a trial runs
+    every sea on every seed, its objectives the means over all), the law, the objectives (2 or 3,
+    each minimised), the seeds of the search and the held-out ones."""
 
-    data: Mapping[str, Any]
+    seas: Mapping[str, Mapping[str, Any]]
     law: str
     objectives: tuple[str, ...]
     seeds: tuple[int, ...]
@@ -111,14 +130,26 @@ class Tuning:
                 raise ValueError(f"unknown gain {key!r} of {self.law}; its gains: {known}")
             if not 0.0 < low < high < math.inf:
                 raise ValueError(f"{key}: need 0 < LOW < HIGH, got {low:g}:{high:g}")
+        if not self.seas:
+            raise ValueError("at least one scenario to tune on")
         if not self.seeds:
             raise ValueError("at least one seed to search on")
         if set(self.seeds) & set(self.held_out):
             raise ValueError("the held-out seeds must be others than the search's")
 
     @property
+    def data(self) -> Mapping[str, Any]:
+        """The first sea's scenario data."""
+        return next(iter(self.seas.values()))
+
+    @property
     def space(self) -> tuple[Gain, ...]:
-        chosen = [g for g in SPACES[self.law].gains if not self.gains or g.key in self.gains]
+        chosen = [
+            g
+            for g in SPACES[self.law].gains
+            if (not self.gains or g.key in self.gains)
+            and (g is not ESTIMATOR or all(measured(d) for d in self.seas.values()))
+        ]
         return tuple(
             Gain(g.section, g.key, *self.ranges[g.key]) if g.key in self.ranges else g
             for g in chosen
@@ -141,26 +172,45 @@ class Tuning:
             reasons.append(reason)
         raise ValueError(f"the search space holds no feasible candidate: {reasons[-1]}")
 
-    def candidate_data(self, values: Mapping[str, float] | None, seed: int) -> dict[str, Any]:
+    def candidate_data(
+        self, values: Mapping[str, float] | None, seed: int, sea: str | None = None
+    ) -> dict[str, Any]:
         """The scenario data of a candidate (parameter name -> value; None: the scenario's own
-        gains) on one seed."""
-        sections: dict[str, dict[str, list[float]]] = {}
+        gains) on one seed of one sea (default the first)."""
+        sections: dict[str, dict[str, Any]] = {}
         for gain in self.space:
             if values is not None:
                 vector = [float(values[name]) for name in gain.names()]
-                sections.setdefault(gain.section, {})[gain.key] = vector
+                value = vector if gain.per_dof else vector[0]
+                sections.setdefault(gain.section, {})[gain.key] = value
         law = SPACES[self.law].choose
-        return merged(merged(dict(self.data), {**law, **sections}), {"environment": {"seed": seed}})
+        base = dict(self.seas[sea] if sea is not None else self.data)
+        return merged(merged(base, {**law, **sections}), {"environment": {"seed": seed}})
 
     def infeasible(self, values: Mapping[str, float]) -> str | None:
-        """Why a candidate breaks a stability condition (the contracts' own words), or None."""
-        try:
-            scn = scenario_from_dict(self.candidate_data(values, self.seeds[0]))
-            for node in ("controller", "observer"):
-                getattr(scn, node)
-        except ValueError as exc:
-            return str(exc)
-        return damping_problem(scn.controller, float(scn.plant.rate_hz), self.min_damping)
+        """Why a candidate breaks a stability condition on any sea (the contracts' own words;
+        with several seas, the sea named), or None."""
+        for sea in self.seas:
+            where = f"{sea}: " if len(self.seas) > 1 else ""
+            try:
+                scn = scenario_from_dict(self.candidate_data(values, self.seeds[0], sea))
+                for node in ("controller", "observer"):
+                    getattr(scn, node)
+            except ValueError as exc:
+                return where + str(exc)
+            problem = damping_problem(scn.controller, float(scn.plant.rate_hz), self.min_damping)
+            if problem is not None:
+                return where + problem
+        return None
+
+    def cells(self, values: Mapping[str, float] | None, seeds: Sequence[int]) -> Cells:
+        """A candidate's runs: every sea on every seed (name, node parameters)."""
+        out = []
+        for sea in self.seas:
+            for seed in seeds:
+                scn = scenario_from_dict(self.candidate_data(values, seed, sea))
+                out.append((scn.name, scn.params))
+        return out
 
     def objectives_of(self, metrics: Sequence[Mapping[str, Any]]) -> list[float]:
         """The means over the seeds' metrics, one per objective (inf if any run failed)."""
@@ -203,6 +253,7 @@ def damping_problem(controller: Any, rate_hz: float, minimum: float) -> str | No
 class Counts:
     simulated: int = 0
     infeasible: int = 0
+    repeated: int = 0  # asked again: told the stored values, not simulated again
     reasons: dict[str, int] = field(default_factory=dict)
 
     def refused(self, reason: str) -> None:
@@ -216,6 +267,7 @@ MARKERS = (  # a refusal's words -> the condition it names
     ("damping bound", "the damping bound"),
     ("d / (3 m)", "PID's omega >= d / (3 m)"),
     ("can carry", "the sample rate (a loop faster than it carries)"),
+    ("too high for the cut-off", "the estimator's bandwidth < (w_c + d/m) / 2"),
 )
 
 
@@ -234,7 +286,7 @@ def study_name(tuning: Tuning, seed: int, sampler: str, batch: int) -> str:
     """Names the study by everything its trials depend on (a resume must be the same study)."""
     text = json.dumps(
         {
-            "data": tuning.data,
+            "seas": tuning.seas,
             "law": tuning.law,
             "objectives": tuning.objectives,
             "seeds": tuning.seeds,
@@ -258,10 +310,6 @@ def make_sampler(kind: str, seed: int, batch_number: int, population: int) -> An
     if kind == "tpe":
         return optuna.samplers.TPESampler(seed=batch_seed, multivariate=True)
     raise ValueError(f"sampler must be one of {SAMPLERS}, got {kind!r}")
-
-
-Cells = list[tuple[str, dict[str, dict[str, Any]]]]  # (name, node parameters) per seed
-Evaluate = Callable[[list[Cells]], list[list[dict[str, Any]]]]  # each job's results, in order
 
 
 def in_process(jobs: list[Cells]) -> list[list[dict[str, Any]]]:
@@ -312,12 +360,14 @@ def tune(
     done = [t for t in study.trials if t.state.is_finished()]
     for t in study.trials:  # asked but never told (a batch cut in the middle): failed, and
         # the study goes on from there (exactly reproducible: interrupted between batches)
-        if not t.state.is_finished():
+        if t.state == optuna.trial.TrialState.RUNNING:  # (a waiting one, enqueued, is asked)
             study.tell(t.number, state=optuna.trial.TrialState.FAIL)
     for t in done:
         if t.user_attrs.get("infeasible"):
             counts.refused(str(t.user_attrs["infeasible"]))
-    counts.simulated = sum(1 for t in done if t.state == optuna.trial.TrialState.COMPLETE)
+    complete = [t for t in done if t.state == optuna.trial.TrialState.COMPLETE]
+    counts.repeated = sum(1 for t in complete if t.user_attrs.get("repeats"))
+    counts.simulated = len(complete) - counts.repeated
     while len([t for t in study.trials if t.state.is_finished()]) < trials:
         finished = len([t for t in study.trials if t.state.is_finished()])
         size = min(batch, trials - finished)
@@ -340,34 +390,47 @@ def _one_batch(study: Any, tuning: Tuning, size: int, evaluate: Evaluate, counts
             for name in g.names()
         }
         asked.append((trial, values))
+    # a candidate the study has simulated already (the sampler can ask for one again, e.g.
+    # NSGA-II's crossover of two equal parents) is told its stored values, not run again: the
+    # same runs would give the same values; the same one twice in a batch runs once
+    known = {
+        _key(t.params): list(t.values)
+        for t in study.trials
+        if t.state == optuna.trial.TrialState.COMPLETE
+    }
     jobs: list[Cells] = []
-    runnable = []
+    index: dict[str, int] = {}  # a candidate's key -> its job
     for trial, values in asked:
         reason = tuning.infeasible(values)
         if reason is not None:
             counts.refused(reason)
             trial.set_user_attr("infeasible", reason)
-            continue
-        runnable.append((trial, values))
-        jobs.append([_cell(tuning, values, s) for s in tuning.seeds])
+        elif _key(values) not in known and _key(values) not in index:
+            index[_key(values)] = len(jobs)
+            jobs.append(tuning.cells(values, tuning.seeds))
     results = evaluate(jobs) if jobs else []
-    outcomes = {id(t): got for (t, _), got in zip(runnable, results, strict=True)}
-    for trial, _ in asked:  # told in the order asked: the same trials whatever the timing
+    for trial, values in asked:  # told in the order asked: the same trials whatever the timing
         if trial.user_attrs.get("infeasible"):
             study.tell(trial, state=optuna.trial.TrialState.FAIL)
             continue
-        got = outcomes[id(trial)]
+        key = _key(values)
+        if key in known:
+            counts.repeated += 1
+            trial.set_user_attr("repeats", True)
+            study.tell(trial, known[key])
+            continue
+        got = results[index[key]]
         if not all(r.get("ok") for r in got):
             trial.set_user_attr("error", next(r["error"] for r in got if not r.get("ok")))
             study.tell(trial, state=optuna.trial.TrialState.FAIL)
             continue
         counts.simulated += 1
-        study.tell(trial, tuning.objectives_of([r["metrics"] for r in got]))
+        known[key] = tuning.objectives_of([r["metrics"] for r in got])
+        study.tell(trial, known[key])
 
 
-def _cell(tuning: Tuning, values: Mapping[str, float] | None, seed: int) -> tuple[str, Any]:
-    scn = scenario_from_dict(tuning.candidate_data(values, seed))
-    return scn.name, scn.params
+def _key(values: Mapping[str, float]) -> str:
+    return json.dumps({k: float(v) for k, v in values.items()}, sort_keys=True)
 
 
 def front(study: Any) -> list[Any]:
@@ -375,19 +438,30 @@ def front(study: Any) -> list[Any]:
     return sorted(study.best_trials, key=lambda t: t.values[0])
 
 
-def knee(trials: Sequence[Any]) -> Any:
-    """The front's trial nearest the utopia point once each objective is scaled to [0, 1] over
-    the front (a front of one: that one)."""
+def knee(trials: Sequence[Any], within: float = KNEE_WITHIN) -> Any:
+    """The front's trial nearest the utopia point once each objective is scaled to [0, 1] on a
+    log scale, over the part of the front whose first objective is within `within` times its
+    best (a front of one: that one; a tie: the better first objective). A front's end that lost
+    the station (a position RMS 100 times the best for a little less thrust) is on the front,
+    and stays in its table and figure, but is no candidate for the knee and does not squash
+    the rest together; the log scale counts a factor the same wherever it is."""
     if not trials:
         raise ValueError("no feasible candidate was simulated: the front is empty")
-    columns = list(zip(*(t.values for t in trials), strict=True))
+    best = min(t.values[0] for t in trials)
+    held = sorted(
+        (t for t in trials if t.values[0] <= within * best or t.values[0] == best),
+        key=lambda t: t.values[0],
+    )
+    tiny = 1e-300  # an objective of 0 (e.g. no thrust variation at all) stays finite
+    logs = [[math.log(max(v, tiny)) for v in t.values] for t in held]
+    columns = list(zip(*logs, strict=True))
     lows = [min(c) for c in columns]
     spans = [(max(c) - min(c)) or 1.0 for c in columns]
 
-    def distance(t: Any) -> float:
-        return math.hypot(*((v - lo) / s for v, lo, s in zip(t.values, lows, spans, strict=True)))
+    def distance(i: int) -> float:
+        return math.hypot(*((v - lo) / s for v, lo, s in zip(logs[i], lows, spans, strict=True)))
 
-    return min(trials, key=distance)
+    return held[min(range(len(held)), key=distance)]
 
 
 def held_out(
@@ -395,30 +469,38 @@ def held_out(
 ) -> dict[str, dict[str, dict[str, float]]]:
     """Each candidate (None: the scenario's own gains, as hand-tuned) on the held-out seeds the
     search never saw: label -> objective -> the mean and its 95 % interval (campaign summary's
-    stats), in the objective's report unit; a failed run is an error naming it."""
+    stats), in the objective's report unit; with several seas also per sea ("label @ sea");
+    a failed run is an error naming it."""
     from dp_hil.campaign.summary import stats
 
     labels = list(candidates)
-    jobs = []
-    for label in labels:
-        values = candidates[label]
-        jobs.append([_cell(tuning, values, s) for s in tuning.held_out])
+    jobs = [tuning.cells(candidates[label], tuning.held_out) for label in labels]
+    n = len(tuning.held_out)
     out: dict[str, dict[str, dict[str, float]]] = {}
     for label, results in zip(labels, evaluate(jobs), strict=True):
         bad = [r["error"] for r in results if not r.get("ok")]
         if bad:
             raise ValueError(f"{label} on the held-out seeds: {bad[0]}")
-        out[label] = {}
-        for name in tuning.objectives:
-            key, _, scale = OBJECTIVES[name]
-            out[label][name] = stats([scale * float(r["metrics"][key]) for r in results])
+        groups = {label: results}
+        if len(tuning.seas) > 1:  # the cells are sea by sea, each on every held-out seed
+            for i, sea in enumerate(tuning.seas):
+                groups[f"{label} @ {sea}"] = results[i * n : (i + 1) * n]
+        for key_label, runs in groups.items():
+            out[key_label] = {}
+            for name in tuning.objectives:
+                key, _, scale = OBJECTIVES[name]
+                out[key_label][name] = stats([scale * float(r["metrics"][key]) for r in runs])
     return out
 
 
-def tuned_data(tuning: Tuning, values: Mapping[str, float], name: str) -> dict[str, Any]:
-    """The scenario with the law and these gains: what `dp-hil run` takes (its own seed)."""
-    data = tuning.candidate_data(values, int(_seed_of(tuning.data)))
-    return {**data, "name": name}
+def tuned_data(tuning: Tuning, values: Mapping[str, float], name: str) -> dict[str, dict[str, Any]]:
+    """Each sea's scenario with the law and these gains: what `dp-hil run` takes (its own seed);
+    sea label -> data."""
+    out = {}
+    for sea, data in tuning.seas.items():
+        tuned = tuning.candidate_data(values, _seed_of(data), sea)
+        out[sea] = {**tuned, "name": name if len(tuning.seas) == 1 else f"{name}-{sea}"}
+    return out
 
 
 def _seed_of(data: Mapping[str, Any]) -> int:

@@ -21,6 +21,11 @@ def _shown(name: str, value: float) -> float:
     return OBJECTIVES[name][2] * value
 
 
+def knee_file(sea: str, seas: int) -> str:
+    """The knee's scenario file of a sea: knee.yaml, or knee-<sea>.yaml of several."""
+    return "knee.yaml" if seas == 1 else f"knee-{sea.replace('/', '-')}.yaml"
+
+
 def figure(study: Any, pareto: Sequence[Any], knee: Any, tuning: Tuning, path: Path) -> Path:
     """The first two objectives of every simulated trial, the front and the knee marked."""
     from matplotlib.figure import Figure  # no pyplot, no backend chosen
@@ -53,10 +58,11 @@ def write(
     tuning: Tuning,
     counts: Counts,
     held: Mapping[str, Mapping[str, Mapping[str, float]]],
-    knee_data: Mapping[str, Any],
+    knee_data: Mapping[str, Mapping[str, Any]],
     header: Sequence[str],
 ) -> str:
-    """front.json, knee.yaml, front.png and tune.md in out; the markdown's text."""
+    """front.json, the knee's scenario per sea (knee.yaml, or knee-<sea>.yaml of several),
+    front.png and tune.md in out; the markdown's text."""
     trials = [
         {"number": t.number, "state": t.state.name, "params": t.params, "values": t.values,
          **({"infeasible": t.user_attrs["infeasible"]} if "infeasible" in t.user_attrs else {})}
@@ -67,7 +73,9 @@ def write(
         "objectives": list(tuning.objectives),
         "seeds": list(tuning.seeds),
         "held_out_seeds": list(tuning.held_out),
+        "seas": list(tuning.seas),
         "simulated": counts.simulated,
+        "repeated": counts.repeated,
         "infeasible": counts.infeasible,
         "refused_by": counts.reasons,
         "front": [t.number for t in pareto],
@@ -76,7 +84,9 @@ def write(
         "trials": trials,
     }
     (out / "front.json").write_text(json.dumps(payload, indent=1) + "\n")
-    (out / "knee.yaml").write_text(yaml.safe_dump(dict(knee_data), sort_keys=False))
+    for sea, data in knee_data.items():
+        path = out / knee_file(sea, len(knee_data))
+        path.write_text(yaml.safe_dump(dict(data), sort_keys=False))
     figure(study, pareto, knee, tuning, out / "front.png")
     text = markdown(tuning, counts, pareto, knee, held, header)
     (out / "tune.md").write_text(text)
@@ -94,9 +104,11 @@ def markdown(
     names = tuning.objectives
     lines = [*header, ""]
     why = "; ".join(f"{n} x {r}" for r, n in counts.reasons.items())
+    again = f", {counts.repeated} asked again (their stored values, not run again)"
     lines.append(
-        f"Trials: {counts.simulated} simulated, {counts.infeasible} refused before simulation "
-        "by a stability condition" + (f": {why}" if why else "")
+        f"Trials: {counts.simulated} simulated{again if counts.repeated else ''}, "
+        f"{counts.infeasible} refused before simulation by a stability condition"
+        + (f": {why}" if why else "")
     )
     lines += ["", "Front (search seeds " + ", ".join(map(str, tuning.seeds)) + "):", ""]
     gains = list(pareto[0].params) if pareto else []

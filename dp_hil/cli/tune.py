@@ -19,9 +19,11 @@ HELP = "multi-objective tuning of a law's gains over seeds, stability conditions
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from dp_hil.campaign.tune import OBJECTIVES, SAMPLERS, SPACES
+    from dp_hil.campaign.tune import KNEE_WITHIN, OBJECTIVES, SAMPLERS, SPACES
 
-    options.scenario(p, "a scenario file (its vessel, thrusters, sea) or a vessel of the library")
+    options.scenario(p, "a scenario file (its vessel, thrusters, sea), a vessel of the library, "
+                     "or a campaign file: every scenario (and thrust_limits_N) of its grid is a "
+                     "sea each trial runs")  # fmt: skip
     p.add_argument("--law", choices=list(SPACES), default="backstepping",
                    help="backstepping (+ the observer's K0) or pid (backstepping)")  # fmt: skip
     p.add_argument("--objectives", default="position_rms,thrust_variation",
@@ -32,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--held-out", type=options.count(1), default=8,
                    help="seeds the search never sees, for the knee's result (8)")  # fmt: skip
     p.add_argument("--first-seed", type=options.count(0), default=1, help="seeds from here (1)")
+    p.add_argument("--thrust-limits", default=None, metavar="N,N,...",
+                   help="every thruster's limit [N], the vessel's and the allocator's alike "
+                   "(as a campaign's thrust_limits_N), e.g. 1,1,1.5")  # fmt: skip
     p.add_argument("--gains", default="", help="search only these gains (e.g. K1,K2)")
     p.add_argument("--range", action="append", default=[], metavar="GAIN=LOW:HIGH",
                    help="a gain's search range (log-uniform), repeatable")  # fmt: skip
@@ -41,6 +46,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0.1,
         help="least damping ratio of every pole of the linearised sampled loop (0.1)",
     )
+    p.add_argument("--knee-within", type=options.number(1.0), default=KNEE_WITHIN,
+                   help="the knee is of the front's part whose first objective is within this "
+                   f"factor of its best ({KNEE_WITHIN:g}; a front's end that lost the station "
+                   "is no knee)")  # fmt: skip
     p.add_argument("--sampler", choices=SAMPLERS, default="nsga2", help="nsga2 (default) or tpe")
     p.add_argument("--seed", type=options.count(0), default=1, help="the sampler's seed (1)")
     p.add_argument("--batch", type=options.count(1), default=None,
@@ -63,20 +72,64 @@ def ranges(items: list[str]) -> dict[str, tuple[float, float]]:
     return out
 
 
+def numbers(text: str, what: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ValueError(f"{what} {text!r}: expected numbers, comma-separated") from None
+
+
+def seas_of(path: str) -> tuple[dict[str, dict[str, Any]], str]:
+    """The seas a study tunes on: a scenario's (or a vessel's) one, or each scenario and
+    thrust_limits_N of a campaign's grid (label -> data, its cells of the first label of any
+    other axis: --law chooses the law, --seeds the seeds; said on stderr)."""
+    import yaml
+
+    from dp_hil.campaign.spec import load_campaign
+    from dp_hil.scenario.scenario import vessel_or_scenario_data
+
+    p = Path(path)
+    spec = yaml.safe_load(p.read_text()) if p.is_file() else None
+    if not (isinstance(spec, dict) and "axes" in spec):
+        data, name = vessel_or_scenario_data(path)
+        return {name: data}, name
+    campaign = load_campaign(p)
+    varied = [a for a in ("scenario", "thrust_limits_N") if len(campaign.axes.get(a, [])) > 1]
+    seas: dict[str, dict[str, Any]] = {}
+    for cell in campaign.cells:
+        label = "/".join(cell.labels[a] for a in varied) or cell.labels["scenario"]
+        if label not in seas:
+            seas[label] = {k: v for k, v in cell.data.items() if k != "name"}
+    others = [a for a in campaign.axes if a not in ("scenario", "thrust_limits_N", "seed")]
+    said = [f"seas {', '.join(seas)}"]
+    if others:
+        firsts = ", ".join(f"{a} {campaign.axes[a][0]}" for a in others)
+        said.append(f"of the axes {', '.join(others)} the first label ({firsts}) under --law")
+    if "seed" in campaign.axes:
+        said.append("its seeds unused (--seeds and --held-out choose them)")
+    print(f"[tune] {p}: {'; '.join(said)}", file=sys.stderr)
+    return seas, campaign.name
+
+
 def main(args: argparse.Namespace) -> int:
     from dp_hil.campaign import tune_report
     from dp_hil.campaign.runner import client_for, close_client
+    from dp_hil.campaign.spec import with_thrust_limits
     from dp_hil.campaign.tune import Tuning, front, held_out, knee, on_dask, tune, tuned_data
-    from dp_hil.scenario.scenario import vessel_or_scenario_data
 
-    data, name = vessel_or_scenario_data(args.scenario)
-    if args.duration is not None:
-        data["duration_s"] = args.duration
-    if args.rate_hz is not None:
-        data["rate_hz"] = args.rate_hz
+    seas, name = seas_of(args.scenario)
+    for label, data in seas.items():
+        if args.thrust_limits is not None:
+            seas[label] = data = with_thrust_limits(
+                data, numbers(args.thrust_limits, "--thrust-limits"), "--thrust-limits"
+            )
+        if args.duration is not None:
+            data["duration_s"] = args.duration
+        if args.rate_hz is not None:
+            data["rate_hz"] = args.rate_hz
     first, n = args.first_seed, args.seeds
     tuning = Tuning(
-        data, args.law, tuple(o.strip() for o in args.objectives.split(",") if o.strip()),
+        seas, args.law, tuple(o.strip() for o in args.objectives.split(",") if o.strip()),
         tuple(range(first, first + n)), tuple(range(first + n, first + n + args.held_out)),
         tuple(g.strip() for g in args.gains.split(",") if g.strip()), ranges(args.range),
         args.min_damping,
@@ -92,10 +145,10 @@ def main(args: argparse.Namespace) -> int:
         batch = args.batch or 2 * workers
         study, counts = tune(
             tuning, args.trials, out, on_dask(client), args.seed, args.sampler, batch,
-            on_batch=_progress(args.trials, started),
+            on_batch=_progress(args.trials, started, tuning.objectives),
         )  # fmt: skip
         pareto = front(study)
-        best = knee(pareto)
+        best = knee(pareto, args.knee_within)
         held = held_out(tuning, {"knee": best.params, "scenario's own": None}, on_dask(client))
     finally:
         close_client(client)
@@ -107,7 +160,10 @@ def main(args: argparse.Namespace) -> int:
         f"{workers} workers: {wall:.0f} s wall",
         f"- each trial: {n} seeds of {data.get('duration_s', '?')} s; the knee and the "
         f"scenario's own gains then on {args.held_out} held-out seeds",
-        f"- the knee's scenario: {out / 'knee.yaml'} (`dp-hil run {out / 'knee.yaml'}`)",
+        f"- seas: {', '.join(seas)}" if len(seas) > 1 else f"- scenario: {name}",
+        "- the knee's scenario"
+        + "".join(f" {out / tune_report.knee_file(s, len(seas))}" for s in seas)
+        + " (`dp-hil run` takes it)",
     ]
     knee_data = tuned_data(tuning, best.params, f"{name}-{args.law}-knee")
     text = tune_report.write(out, study, pareto, best, tuning, counts, held, knee_data, header)
@@ -116,13 +172,26 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress(trials: int, started: float) -> Any:
+def _progress(trials: int, started: float, objectives: tuple[str, ...]) -> Any:
+    """After each batch, a line: trials done of the budget, simulated / asked again / refused,
+    and the current front's span of each objective."""
+    from dp_hil.campaign.tune import OBJECTIVES
+
     def say(study: Any, counts: Any) -> None:
         done = len([t for t in study.trials if t.state.is_finished()])
-        size = len(study.best_trials)
+        best = study.best_trials
+        spans = []
+        for i, name in enumerate(objectives):
+            _, unit, scale = OBJECTIVES[name]
+            values = [scale * t.values[i] for t in best]
+            if values:
+                spans.append(f"{name} {min(values):.4g}-{max(values):.4g} {unit}")
+        bar = "#" * (20 * done // trials) + "." * (20 - 20 * done // trials)
         print(
-            f"[tune] {done}/{trials} trials: {counts.simulated} simulated, {counts.infeasible} "
-            f"refused; front of {size}; {time.monotonic() - started:.0f} s",
+            f"[tune] [{bar}] {done}/{trials}: {counts.simulated} simulated, "
+            f"{counts.repeated} asked again, {counts.infeasible} refused; front of {len(best)}"
+            + (f" ({', '.join(spans)})" if spans else "")
+            + f"; {time.monotonic() - started:.0f} s",
             file=sys.stderr,
             flush=True,
         )

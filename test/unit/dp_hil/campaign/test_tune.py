@@ -19,9 +19,11 @@ from dp_hil.campaign.tune import (
     front,
     in_process,
     knee,
+    study_name,
     tune,
 )
 from dp_hil.cli import main
+from dp_hil.cli.tune import seas_of
 from dp_hil.scenario.scenario import read_scenario_data, scenario_from_dict
 from test.paths import SCENARIOS
 
@@ -31,7 +33,7 @@ SHORT = {**PAPER, "duration_s": 1.0, "rate_hz": 20.0}
 
 def tuning(**kwargs: Any) -> Tuning:
     values: dict[str, Any] = {
-        "data": SHORT,
+        "seas": {"paper": SHORT},
         "law": "backstepping",
         "objectives": ("position_rms", "thrust_variation"),
         "seeds": (1, 2),
@@ -56,11 +58,11 @@ def test_pids_bandwidth_is_bounded_by_the_vessel_the_sample_rate_and_the_damping
     t = tuning(law="pid")
     assert t.infeasible(per_dof(omega=0.5)) is None
     assert "d / (3 m)" in (t.infeasible(per_dof(omega=0.011)) or "")  # kd < 0 below it
-    slow = tuning(law="pid", data={**SHORT, "rate_hz": 5.0})
+    slow = tuning(law="pid", seas={"slow": {**SHORT, "rate_hz": 5.0}})
     assert "is unstable" in (slow.infeasible(per_dof(omega=4.0)) or "")  # the sampled loop
     # stable at 5 Hz, but its poles damped less than 0.9: a stricter bound refuses it
     assert slow.infeasible(per_dof(omega=1.0)) is None
-    strict = tuning(law="pid", data={**SHORT, "rate_hz": 5.0}, min_damping=0.9)
+    strict = tuning(law="pid", seas={"slow": {**SHORT, "rate_hz": 5.0}}, min_damping=0.9)
     assert "damping bound" in (strict.infeasible(per_dof(omega=1.0)) or "")
 
 
@@ -111,8 +113,17 @@ def test_the_same_seed_gives_the_same_trials_interrupted_or_not(tmp_path: Path) 
 
 
 def test_the_knee_is_the_fronts_point_nearest_the_utopia_point() -> None:
-    points = [SimpleNamespace(values=v) for v in ([1.0, 10.0], [2.0, 3.0], [5.0, 1.0])]
-    # scaled: (0, 1), (0.25, 0.22), (1, 0): the middle one is nearest (0, 0)
+    points = [SimpleNamespace(values=v) for v in ([1.0, 10.0], [1.5, 3.0], [2.5, 1.0])]
+    # log-scaled: (0, 1), (0.44, 0.52), (1, 0): the middle one is nearest (0, 0)
+    assert knee(points) is points[1]
+
+
+def test_a_front_end_that_lost_the_station_does_not_choose_the_knee() -> None:
+    """Scaled linearly over the whole front, 1000 mm squashes 4-30 mm together and the knee
+    would be 30 mm for half the thrust variation; the knee is of the part within 3 x the best
+    position (4, 4.5, 6 mm), on a log scale: (0, 1), (0.29, 0.26), (1, 0)."""
+    values = ([4.0, 1.0], [4.5, 0.6], [6.0, 0.5], [30.0, 0.3], [1000.0, 0.29])
+    points = [SimpleNamespace(values=v) for v in values]
     assert knee(points) is points[1]
     with pytest.raises(ValueError, match="front is empty"):
         knee([])
@@ -163,3 +174,76 @@ def test_a_refusal_is_counted_by_the_condition_it_names() -> None:
     for values in (per_dof(K0=5.0, K1=0.2, K2=7.0), per_dof(K0=5.0, K1=0.3, K2=7.0)):
         counts.refused(tuning().infeasible(values) or "")
     assert counts.reasons == {"the closed-loop condition K1 > I/2 of eq 18-19": 2}
+
+
+def test_a_candidate_asked_again_is_told_its_stored_values_not_simulated_again(
+    tmp_path: Path,
+) -> None:
+    import optuna
+
+    t = tuning()
+    paper = per_dof(K0=5.0, K1=2.0, K2=7.0)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        storage=f"sqlite:///{tmp_path / 'study.db'}", study_name=study_name(t, 1, "nsga2", 2),
+        directions=["minimize", "minimize"],
+    )  # fmt: skip
+    for _ in range(3):  # the same candidate three times: twice in the first batch, once after
+        study.enqueue_trial(paper)
+    jobs: list[int] = []
+
+    def counting(batch: list[Any]) -> list[list[dict[str, Any]]]:
+        jobs.append(len(batch))
+        return in_process(batch)
+
+    done, counts = tune(t, 3, tmp_path, counting, seed=1, batch=2)
+    assert jobs == [1]  # one simulation of it, for all three trials
+    assert (counts.simulated, counts.repeated) == (1, 2)
+    values = [tr.values for tr in done.trials]
+    assert values[0] == values[1] == values[2] and values[0] is not None
+    _, again = tune(t, 3, tmp_path, counting, seed=1, batch=2)  # counted so on a resume too
+    assert (again.simulated, again.repeated) == (1, 2) and jobs == [1]
+
+
+def test_the_estimators_bandwidth_is_searched_when_the_sensors_are_measured() -> None:
+    sea = read_scenario_data(SCENARIOS / "sea_moderate.yaml")
+    t = tuning(seas={"moderate": sea}, law="pid")
+    assert [g.key for g in t.space] == ["omega", "bandwidth_rad_s"]
+    assert [g.key for g in tuning(law="pid").space] == ["omega"]  # ideal sensors: no estimator
+    values = {**per_dof(omega=0.5), "bandwidth_rad_s": 0.8}
+    assert t.candidate_data(values, 1)["estimator"]["bandwidth_rad_s"] == 0.8
+    assert t.infeasible(values) is None
+    too_fast = t.infeasible({**values, "bandwidth_rad_s": 50.0})
+    assert too_fast is not None and "estimator.bandwidth_rad_s" in too_fast
+
+
+def test_a_campaign_gives_its_seas_and_a_trial_runs_each_on_every_seed(tmp_path: Path) -> None:
+    campaign = tmp_path / "two_seas.yaml"
+    campaign.write_text(yaml.safe_dump({
+        "name": "two_seas", "duration_s": 1.0,
+        "axes": {
+            "scenario": {"calm": str(SCENARIOS / "paper.yaml"),
+                         "slow": str(SCENARIOS / "paper_saturated.yaml")},
+            "controller": {"pid": {"control_law": "pid", "observer": "none"}},
+            "seed": [1, 2],
+        },
+    }))  # fmt: skip
+    seas, name = seas_of(str(campaign))
+    assert name == "two_seas" and list(seas) == ["calm", "slow"]
+    assert all(d["duration_s"] == 1.0 for d in seas.values())
+    t = tuning(seas=seas, law="pid", seeds=(1, 2, 3), held_out=(4,))
+    cells = t.cells(per_dof(omega=0.5), t.seeds)
+    assert len(cells) == 6  # 2 seas x 3 seeds
+    out = tmp_path / "out"
+    argv = ["tune", str(campaign), "--law", "pid", "--trials", "2", "--seeds", "1",
+            "--held-out", "1", "--rate-hz", "20", "--thrust-limits", "4,4,2",
+            "--range", "omega=0.2:1", "--workers", "1", "--batch", "2",
+            "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    data = json.loads((out / "front.json").read_text())
+    assert data["seas"] == ["calm", "slow"]
+    assert {"knee @ calm", "knee @ slow", "scenario's own @ slow"} <= set(data["held_out"])
+    for sea in ("calm", "slow"):
+        scenario = yaml.safe_load((out / f"knee-{sea}.yaml").read_text())
+        assert scenario["allocation"]["thrust_limits_N"] == [4.0, 4.0, 2.0]
+        assert scenario_from_dict(scenario).controller is not None
