@@ -11,6 +11,7 @@ import numpy as np
 
 from dp_hil.analysis.figures import DEFAULT_STYLE, FIGURES, FigureStyle, all_figures, disturbance
 from dp_hil.analysis.runs import RecordedRun, estimate_metrics, load_run, reestimate
+from dp_hil.provenance import describe
 
 
 def readable(value: Any) -> Any:
@@ -74,6 +75,7 @@ def write_report(
     if not run.params:
         lines.append("(the bag carries no dp_hil run info: defaults were assumed)")
     lines += ["", "## Messages per topic", *_table(sorted(run.counts.items()))]
+    lines += ["", "## Provenance", "", *(f"- {line}" for line in describe(run.provenance))]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -52,6 +52,12 @@ class RecordedRun:
     skipped: dict[str, int] = field(default_factory=dict)  # topic -> invalid records skipped
 
     @property
+    def provenance(self) -> dict[str, Any] | None:
+        """Where the run came from (dp_hil/provenance.py), None for a bag without one."""
+        found = self.info.get("provenance")
+        return found if isinstance(found, dict) else None
+
+    @property
     def model(self) -> VesselModel:
         s = OBSERVER.settings(self.params.get("observer"))
         return s.config.model if s.config is not None else VesselModel()

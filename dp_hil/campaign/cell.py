@@ -23,7 +23,8 @@ def run_cell(name: str, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
 
         scn = scenario_from_params(name, params)
         metrics = compute_metrics(simulate(scn), scn.eta_d)
-        return {"ok": True, "metrics": metrics, "seconds": time.perf_counter() - started}
+        seconds = time.perf_counter() - started
+        return {"ok": True, "metrics": metrics, "seconds": seconds, "provenance": _provenance()}
     except Exception as exc:
         return {
             "ok": False,
@@ -49,4 +50,17 @@ def run_batch(cells: list[tuple[str, dict[str, dict[str, Any]]]]) -> list[dict[s
     except Exception:
         return [run_cell(name, params) for name, params in cells]
     seconds = (time.perf_counter() - started) / len(cells)
-    return [{"ok": True, "metrics": m, "seconds": seconds, "batch": len(cells)} for m in metrics]
+    made = _provenance()
+    return [
+        {"ok": True, "metrics": m, "seconds": seconds, "batch": len(cells), "provenance": made}
+        for m in metrics
+    ]
+
+
+def _provenance() -> dict[str, Any]:
+    """Where this worker computed a result (dp_hil/provenance.py; its argv is the worker's)."""
+    from dp_hil.provenance import collect
+
+    made = collect("in_process")
+    del made["argv"]
+    return made

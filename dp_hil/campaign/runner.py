@@ -48,7 +48,10 @@ def load_stored(out: Path, cell: Cell) -> dict[str, Any] | None:
 
 
 def store(out: Path, cell: Cell, result: dict[str, Any]) -> dict[str, Any]:
-    record = {"key": cell.key, "labels": cell.labels, "name": cell.data["name"], **result}
+    record = {
+        "key": cell.key, "labels": cell.labels, "name": cell.data["name"], **result,
+        "params": cell.params,  # what the cell ran on: enough to run it again by itself
+    }  # fmt: skip
     path = cell_path(out, cell.key)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".tmp{os.getpid()}")

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from dp_hil.provenance import source_hash
 from dp_hil.scenario.scenario import (
     merged,
     read_scenario_data,
@@ -37,12 +38,6 @@ from dp_hil.scenario.scenario import (
 
 RESERVED_AXES = ("scenario", "thrust_limits_N", "seed")
 _TOP_KEYS = ("name", "description", "duration_s", "overrides", "axes")
-# what a cell's result depends on besides its parameters
-_CODE = ("dp_common", "dp_plant", "dp_observer", "dp_control", "dp_allocation", "dp_hil/sim")
-_CODE_FILES = (
-    "dp_hil/scenario/scenario.py",
-    "dp_hil/campaign/cell.py",
-)
 
 
 @dataclass(frozen=True)
@@ -74,17 +69,8 @@ class Campaign:
 
 
 def code_version() -> str:
-    """SHA-256 of the source a cell's numbers come from."""
-    root = Path(__file__).resolve().parents[2]
-    digest = hashlib.sha256()
-    files = sorted(
-        p for d in _CODE for p in (root / d).rglob("*.py") if "__pycache__" not in p.parts
-    )
-    files += [root / f for f in _CODE_FILES]
-    for path in files:
-        digest.update(str(path.relative_to(root)).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
+    """SHA-256 of the source a cell's numbers come from (dp_hil/provenance.py)."""
+    return source_hash()
 
 
 def _json_safe(value: Any) -> Any:

@@ -434,8 +434,10 @@ def _key(values: Mapping[str, float]) -> str:
 
 
 def front(study: Any) -> list[Any]:
-    """The Pareto front's trials, by their first objective."""
-    return sorted(study.best_trials, key=lambda t: t.values[0])
+    """The Pareto front's trials, by their first objective; a candidate asked again is on it
+    once (its first trial)."""
+    best = [t for t in study.best_trials if not t.user_attrs.get("repeats")]
+    return sorted(best, key=lambda t: t.values[0])
 
 
 def knee(trials: Sequence[Any], within: float = KNEE_WITHIN) -> Any:

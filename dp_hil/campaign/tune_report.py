@@ -69,6 +69,16 @@ def write(
         for t in study.trials
     ]  # fmt: skip
     payload = {
+        "tuning": {  # what the study searched: enough to make any trial again (dp-hil rerun)
+            "seas": tuning.seas,
+            "law": tuning.law,
+            "objectives": list(tuning.objectives),
+            "seeds": list(tuning.seeds),
+            "held_out": list(tuning.held_out),
+            "gains": list(tuning.gains),
+            "ranges": {k: list(v) for k, v in tuning.ranges.items()},
+            "min_damping": tuning.min_damping,
+        },
         "law": tuning.law,
         "objectives": list(tuning.objectives),
         "seeds": list(tuning.seeds),

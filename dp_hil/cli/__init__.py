@@ -20,6 +20,7 @@ COMMANDS = (
     "simulate",
     "run",
     "analyze",
+    "rerun",
     "compare",
     "bag",
     "replay",

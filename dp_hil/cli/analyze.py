@@ -26,6 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from dp_hil.analysis.report import analyze_bag
+    from dp_hil.provenance import describe
     from dp_hil.sim.metrics import summary_lines
 
     bag_dir = args.bag if args.bag.is_dir() else args.bag.parent
@@ -51,6 +52,7 @@ def main(args: argparse.Namespace) -> int:
             + f", within 1 % after {est['settling_time_1pct_s']} s",
             file=stream,
         )
+    print("provenance: " + "\n  ".join(describe(run.provenance)), file=stream)
     print(f"report {report_path}", file=stream)
     if args.json:
         print(json.dumps(metrics, indent=2))

@@ -19,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from dp_hil.bag.bagfile import read_bag, repair
+    from dp_hil.provenance import describe, of_run_info
 
     if args.action == "repair":
         before = read_bag(args.bag)
@@ -37,4 +38,10 @@ def main(args: argparse.Namespace) -> int:
     )
     for name, info in sorted(contents.topics.items()):
         print(f"  {name:40s} {info.type:40s} {info.count:8d}")
+    run_info, found = of_run_info(contents.metadata)
+    if run_info:
+        print(
+            f"run: {run_info.get('scenario')}, {run_info.get('mode')}, {run_info.get('namespace')}"
+        )
+    print("provenance: " + "\n  ".join(describe(found)))
     return 0

@@ -21,6 +21,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     options.dask(p)
     options.output(p, "default runs/campaigns/<name>")
     p.add_argument("--graph", default=None, help="re-run CELL (index or key) through the graph")
+    p.add_argument("--rerun", default=None, metavar="CELL",
+                   help="make the stored CELL (index or key prefix) again from its own record "
+                   "(its parameters, not the campaign file) and compare, as `dp-hil rerun` "
+                   "does")  # fmt: skip
     p.add_argument(
         "--batch", type=options.count(1), default=16,
         help="cells of a group (alike but the seed) per ensemble task (default 16; 1: one by one)",
@@ -35,6 +39,8 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / "campaigns" / campaign.name
     if args.graph is not None:
         return _graph_cell(args, campaign, out)
+    if args.rerun is not None:
+        return _rerun_cell(args, campaign, out)
     outcome = _run_interruptible(args, campaign, out)
     if outcome is None:
         return 130
@@ -98,10 +104,31 @@ def _pick_cell(campaign: Any, which: str) -> Any:
     found = [c for c in campaign.cells if c.key.startswith(which)]
     if len(found) != 1:
         raise ValueError(
-            f"--graph {which}: give a cell index 0..{len(campaign.cells) - 1} or a unique key "
+            f"{which}: give a cell index 0..{len(campaign.cells) - 1} or a unique key "
             f"prefix ({len(found)} cells match)"
         )
     return found[0]
+
+
+def _rerun_cell(args: argparse.Namespace, campaign: Any, out: Path) -> int:
+    """A stored cell made again from its record: by index (today's grid) or by the key it was
+    stored under (a record from older code keeps its old key)."""
+    from dp_hil.campaign.runner import cell_path
+    from dp_hil.cli import rerun
+
+    which = str(args.rerun)
+    if which.isdigit() and int(which) < len(campaign.cells):
+        paths = [cell_path(out, campaign.cells[int(which)].key)]
+    else:
+        paths = sorted((out / "cells").glob(f"{which}*.json"))
+    if len(paths) != 1 or not paths[0].exists():
+        raise ValueError(
+            f"--rerun {which}: no one stored cell in {out / 'cells'} by that index or key "
+            f"prefix ({len(paths) if paths and paths[0].exists() else 0} match)"
+        )
+    again = argparse.Namespace(artefact=paths[0], graph=False, mode="lockstep", tolerance=None,
+                               domain_id=args.domain_id, out=None)  # fmt: skip
+    return rerun.main(again)
 
 
 def _graph_cell(args: argparse.Namespace, campaign: Any, out: Path) -> int:

@@ -24,6 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from dp_hil.provenance import RUN_INFO, collect
+    from dp_hil.scenario.params_file import params_yaml
     from dp_hil.sim.closed_loop import simulate
     from dp_hil.sim.metrics import compute_metrics
 
@@ -34,5 +36,8 @@ def main(args: argparse.Namespace) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         traj.save_npz(str(args.out / "trajectory.npz"))
         (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        run_info = {"scenario": scn.name, "mode": "in_process", "parameters": scn.params,
+                    "provenance": collect("in_process")}  # fmt: skip
+        (args.out / RUN_INFO).write_text(params_yaml(run_info))
     options.report(scn.name, metrics, args.json)
     return 0

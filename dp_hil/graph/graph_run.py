@@ -51,8 +51,9 @@ from dp_hil.graph.processes import (
     start_node,
     stop_nodes,
 )
+from dp_hil.provenance import RUN_INFO, collect
 from dp_hil.ros.node import LIFECYCLE_FROM
-from dp_hil.ros.process import RT_PRIORITY_ENV, StopFlag
+from dp_hil.ros.process import EXECUTOR_ENV, RT_PRIORITY_ENV, StopFlag
 from dp_hil.ros.roster import CONTROL_SIDE, LOOP, RESPAWNABLE, host_of
 from dp_hil.ros.topics import (
     BY_NAME,
@@ -224,6 +225,15 @@ class GraphRun:
         self.need = expected_counts(self.scn.steps, self.params)
         self.names = list(LOOP)
         self.viewers: list[str] = []  # not managed: serving from its start, stopped with it
+        executor = str(o.executor) if o.executor is not None else None
+        self.run_info = {  # what the run was, and where it came from: in the bag and beside it
+            "scenario": self.scn.name,
+            "mode": str(o.mode),
+            "namespace": self.ns,
+            "parameters": self.params,
+            "provenance": collect(str(o.mode), executor or os.environ.get(EXECUTOR_ENV, "events")),
+        }
+        (self.out / RUN_INFO).write_text(params_yaml(self.run_info))
         node_params = self._node_params(recorder_overrides)
         self.params_file = self.out / "params.yaml"
         data = params_file_data(node_params, self.ns, sample_clock=o.lockstep)
@@ -234,17 +244,11 @@ class GraphRun:
         o = self.options
         node_params: dict[str, dict[str, Any]] = dict(self.params)
         if o.record:
-            run_info = {
-                "scenario": self.scn.name,
-                "mode": str(o.mode),
-                "namespace": self.ns,
-                "parameters": self.params,
-            }
             node_params["recorder"] = {
                 "output": str(self.out / "bag"),
                 "topics": [absolute(t.name, self.ns) for t in existing(self.params)],
                 "flush_period_s": 0.5,
-                "run_info": params_yaml(run_info),
+                "run_info": params_yaml(self.run_info),
                 "log_time": "stamp" if o.lockstep else "receive",  # lockstep: sim time
                 **recorder,
             }

@@ -397,3 +397,32 @@ def test_an_invalid_recorded_record_is_skipped_and_counted_not_fatal(
     )
     assert main(["analyze", str(bag), "--out", str(tmp_path / "cli")]) == 0
     assert "warning: invalid records skipped: 2 on thrust/command" in capsys.readouterr().err
+
+
+def test_the_bag_is_made_again_bit_for_bit_from_itself(
+    recorded: RunResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The bag alone (its run_info: parameters and provenance) rebuilds the run; in process it
+    equals every recorded signal bit for bit (the applied thrusts read back from the wrench as
+    the bag holds them); `bag info` prints the provenance."""
+    from dp_hil.cli import main
+
+    bag = recorded.out_dir / "bag"
+    info = yaml.safe_load((recorded.out_dir / "run_info.yaml").read_text())
+    assert info["mode"] == "lockstep" and info["provenance"]["mode"] == "lockstep"
+    assert main(["rerun", str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert "bit-identical: all" in out
+    assert main(["bag", "info", str(bag)]) == 0
+    assert "provenance: dp_hil " in capsys.readouterr().out
+    stranger = tmp_path / "someone_elses"  # the same messages, no dp_hil run info
+    contents = read_bag(bag)
+    writer = BagWriter(stranger)
+    for name, topic in contents.topics.items():
+        writer.add_topic(name, topic.type, topic.qos, topic.type_hash)
+    for m in contents.messages:
+        writer.write(m.topic, m.data, m.log_time)
+    writer.close()
+    assert main(["rerun", str(stranger)]) == 2
+    err = capsys.readouterr().err
+    assert "no provenance" in err and "`dp-hil analyze" in err and "replay" in err

@@ -149,6 +149,8 @@ def test_dp_hil_tune_writes_the_front_the_knee_and_the_held_out_comparison(
     # the same study again: resumed from its store, nothing asked anew
     assert main(argv) == 0
     assert json.loads((tmp_path / "front.json").read_text())["trials"] == data["trials"]
+    # the knee made again from front.json alone: its objectives bit for bit
+    assert main(["rerun", str(tmp_path)]) == 0
 
 
 @pytest.mark.parametrize(
@@ -201,6 +203,7 @@ def test_a_candidate_asked_again_is_told_its_stored_values_not_simulated_again(
     assert (counts.simulated, counts.repeated) == (1, 2)
     values = [tr.values for tr in done.trials]
     assert values[0] == values[1] == values[2] and values[0] is not None
+    assert [tr.number for tr in front(done)] == [0]  # on the front once
     _, again = tune(t, 3, tmp_path, counting, seed=1, batch=2)  # counted so on a resume too
     assert (again.simulated, again.repeated) == (1, 2) and jobs == [1]
 
