@@ -23,6 +23,7 @@ batch give the same trials whether the study ran at once or was interrupted betw
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -155,6 +156,39 @@ class Tuning:
             for g in chosen
         )
 
+    @functools.cached_property
+    def bounds(self) -> dict[str, tuple[float, float]]:
+        """Each searched parameter's range (log-uniform): its gain's box, the low end raised per
+        DOF to a closed-form bound of the law where it states one, with a 2 % margin (PID's
+        omega > d / (3 m) of the model, the largest over the seas): no trial is spent where the
+        contract refuses by a formula. A box wholly below the bound keeps its own range (and
+        is refused by the probe)."""
+        floors = self._floors()
+        out = {}
+        for g in self.space:
+            for i, name in enumerate(g.names()):
+                low = max(g.low, floors[g.key][i]) if g.per_dof and g.key in floors else g.low
+                out[name] = (low, g.high) if low < g.high else (g.low, g.high)
+        return out
+
+    def _floors(self) -> dict[str, list[float]]:
+        if self.law != "pid":
+            return {}
+        floor = [0.0, 0.0, 0.0]
+        for sea in self.seas:
+            from dp_control.pid import PidConfig
+
+            try:
+                law = scenario_from_dict(self.candidate_data(None, 0, sea)).controller.config.law
+            except ValueError:
+                return {}  # the scenario's own gains do not build: no floor, the contract says
+            if not isinstance(law, PidConfig):
+                return {}
+            m = [float(law.model.M[i, i]) for i in range(3)]
+            d = [float(law.model.D[i, i]) for i in range(3)]
+            floor = [max(f, 1.02 * di / (3.0 * mi)) for f, di, mi in zip(floor, d, m, strict=True)]
+        return {"omega": floor}
+
     def probe(self) -> None:
         """ValueError when the box holds no feasible candidate that a probe finds: every gain at
         its low end, its geometric middle and its high end (the conditions bound each gain from
@@ -162,9 +196,8 @@ class Tuning:
         reasons = []
         for where in (0.0, 0.5, 1.0):
             values = {
-                name: g.low ** (1.0 - where) * g.high**where
-                for g in self.space
-                for name in g.names()
+                name: low ** (1.0 - where) * high**where
+                for name, (low, high) in self.bounds.items()
             }
             reason = self.infeasible(values)
             if reason is None:
@@ -291,6 +324,7 @@ def study_name(tuning: Tuning, seed: int, sampler: str, batch: int) -> str:
             "objectives": tuning.objectives,
             "seeds": tuning.seeds,
             "gains": [g.__dict__ for g in tuning.space],
+            "bounds": tuning.bounds,
             "seed": seed,
             "sampler": sampler,
             "batch": batch,
@@ -385,9 +419,8 @@ def _one_batch(study: Any, tuning: Tuning, size: int, evaluate: Evaluate, counts
     for _ in range(size):
         trial = study.ask()
         values = {
-            name: trial.suggest_float(name, g.low, g.high, log=True)
-            for g in tuning.space
-            for name in g.names()
+            name: trial.suggest_float(name, low, high, log=True)
+            for name, (low, high) in tuning.bounds.items()
         }
         asked.append((trial, values))
     # a candidate the study has simulated already (the sampler can ask for one again, e.g.

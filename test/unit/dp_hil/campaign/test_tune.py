@@ -250,3 +250,18 @@ def test_a_campaign_gives_its_seas_and_a_trial_runs_each_on_every_seed(tmp_path:
         scenario = yaml.safe_load((out / f"knee-{sea}.yaml").read_text())
         assert scenario["allocation"]["thrust_limits_N"] == [4.0, 4.0, 2.0]
         assert scenario_from_dict(scenario).controller is not None
+
+
+def test_pids_search_starts_above_its_closed_form_bound_per_dof() -> None:
+    """omega > d / (3 m) (else kd < 0) is a formula of the model: the search range's low end is
+    raised to it per DOF (2 % margin), so no trial is spent on a candidate the contract would
+    refuse by it; the box's own low end stays where it is higher."""
+    bounds = tuning(law="pid").bounds  # paper: m 25.8, 33.8, 2.76; d 2, 7, 0.5
+    expected = [1.02 * d / (3 * m) for d, m in ((2.0, 25.8), (7.0, 33.8), (0.5, 2.76))]
+    assert [bounds[f"omega.{dof}"][0] for dof in DOFS] == pytest.approx(expected)
+    assert bounds["omega.surge"][1] == 2.0
+    narrow = tuning(law="pid", ranges={"omega": (0.1, 1.0)}).bounds
+    assert narrow["omega.sway"] == (0.1, 1.0)
+    lowest = {name: low for name, (low, _) in bounds.items()}
+    assert tuning(law="pid").infeasible(lowest) is None  # every DOF at its low end: feasible
+    assert tuning().bounds["K1.surge"] == (0.4, 20.0)  # backstepping: the box as it is
