@@ -47,6 +47,10 @@ class Artefact:
     # a bag without thrust/feedback has each thruster's applied thrust from thrust/applied
     # (B u) through pinv(B): the rerun's is read the same way to be compared
     applied_from_wrench: bool = False
+    # a campaign cell computed in an ensemble batch: the batch's cells (name, params), in order,
+    # and its place in it (the batch's numbers equal a lone run's to rounding only)
+    batch: list[tuple[str, dict[str, dict[str, Any]]]] = field(default_factory=list)
+    place: int = 0
 
     def scenario(self) -> Scenario:
         return scenario_from_params(self.name, self.params)
@@ -114,10 +118,32 @@ def _cell(path: Path) -> Artefact:
         )
     if not record.get("ok"):
         raise ValueError(f"{path}: the cell failed when it ran ({record.get('error')}): no result")
-    return Artefact(
+    art = Artefact(
         path, str(record.get("name", path.stem)), "in_process", record["params"],
         record["provenance"], None, record.get("metrics"),
     )  # fmt: skip
+    keys = record.get("batch_keys") or []
+    mates = [path.with_name(f"{k}.json") for k in keys]
+    if keys and all(m.exists() for m in mates):
+        records = [json.loads(m.read_text()) for m in mates]
+        if all("params" in r for r in records):
+            art.batch = [(str(r["name"]), r["params"]) for r in records]
+            art.place = keys.index(record.get("key"))
+    return art
+
+
+def cell_again(art: Artefact) -> dict[str, Any]:
+    """A campaign cell's metrics computed again as they were: in its ensemble batch (its mates'
+    records beside it), else alone."""
+    from dp_hil.campaign.cell import run_batch, run_cell
+
+    if art.batch:
+        result = run_batch(art.batch)[art.place]
+    else:
+        result = run_cell(art.name, art.params)
+    if not result.get("ok"):
+        raise ValueError(f"{art.path}: the cell fails when made again: {result.get('error')}")
+    return dict(result["metrics"])
 
 
 def _timing(bag: Path) -> dict[str, int]:

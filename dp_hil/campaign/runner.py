@@ -167,6 +167,8 @@ def _compute(
         # and have it computed again
         ok = True
         for key, result in zip(keys, results, strict=True):
+            if "batch" in result:  # computed with these mates in one ensemble batch: a rerun
+                result = {**result, "batch_keys": keys}  # of it computes the same batch
             record = store(out, unique[key], result)
             outcome.stored[key] = record
             outcome.computed.append(key)

@@ -39,7 +39,7 @@ def main(args: argparse.Namespace) -> int:
     if path.name == "front.json" or (path.is_dir() and (path / "front.json").exists()):
         what, signals = rerun.tune_trial(path, getattr(args, "trial", None))
         print(f"rerun {what}: in_process")
-        return _verdict(None, signals, [], args.tolerance)
+        return _verdict(None, signals, [], args.tolerance, "objectives")
     art = rerun.load(path)
     scn = art.scenario()
     mode = str(args.mode) if args.graph else "in_process"
@@ -50,7 +50,8 @@ def main(args: argparse.Namespace) -> int:
         again = _graph(args, scn, mode) if args.graph else _in_process(scn)
         signals = rerun.compare(art.trajectory, rerun.as_recorded(art, again, scn))
     changed = rerun.differences_now(art.provenance, mode)
-    return _verdict(art, signals, changed, args.tolerance)
+    noun = "metrics" if art.trajectory is None else "signals"
+    return _verdict(art, signals, changed, args.tolerance, noun)
 
 
 def _in_process(scn: Any) -> Any:
@@ -71,25 +72,29 @@ def _graph(args: argparse.Namespace, scn: Any, mode: str) -> Any:
 
 
 def _cell_again(art: Any, scn: Any) -> Any:
-    from dp_hil.analysis.rerun import compare_metrics
-    from dp_hil.sim.closed_loop import simulate
-    from dp_hil.sim.metrics import compute_metrics
+    from dp_hil.analysis.rerun import cell_again, compare_metrics
 
-    return compare_metrics(art.metrics or {}, compute_metrics(simulate(scn), scn.eta_d))
+    if art.batch:
+        print(f"  in its ensemble batch of {len(art.batch)} cells, as it was computed")
+    return compare_metrics(art.metrics or {}, cell_again(art))
 
 
 def _verdict(
-    art: Any | None, signals: list[Any], changed: list[str], tolerance: float | None
+    art: Any | None,
+    signals: list[Any],
+    changed: list[str],
+    tolerance: float | None,
+    noun: str = "signals",
 ) -> int:
     from dp_hil.analysis.rerun import REALTIME_TOLERANCE_M
 
     differ = [s for s in signals if s.deviation != 0.0]
     if not differ:
-        print(f"bit-identical: all {len(signals)} signals")
+        print(f"bit-identical: all {len(signals)} {noun}")
         for line in changed:
             print(f"  (changed, without effect: {line})")
         return 0
-    print(f"{len(differ)} of {len(signals)} signals differ; the largest deviation of each:")
+    print(f"{len(differ)} of {len(signals)} {noun} differ; the largest deviation of each:")
     for s in sorted(differ, key=lambda s: -s.deviation):
         when = f" at t = {s.at_s:.3f} s" if s.at_s is not None else ""
         print(f"  {s.name:24s} {s.deviation:.3e} {s.unit}{when}")

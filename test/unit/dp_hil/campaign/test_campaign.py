@@ -109,6 +109,15 @@ def test_batched_cells_equal_cells_run_one_by_one(tmp_path: Path, client: Any) -
         for name, value in record["metrics"].items():
             if isinstance(value, float):
                 assert other[name] == pytest.approx(value, rel=1e-12, abs=1e-12), name
+    # made again from its record alone, each cell equals its stored metrics bit for bit: a
+    # batched one in its batch (its mates' records beside it), a lone one alone
+    from dp_hil.analysis.rerun import cell_again, load
+
+    for out, stored in ((tmp_path / "one", one.stored), (tmp_path / "all", batched.stored)):
+        for key, record in stored.items():
+            art = load(out / "cells" / f"{key}.json")
+            assert len(art.batch) == (2 if "batch" in record else 0)
+            assert cell_again(art) == record["metrics"]
 
 
 def test_interval_of_the_mean_is_students() -> None:
