@@ -204,6 +204,19 @@ def compare(recorded: Trajectory, again: Trajectory) -> list[Signal]:
     return out
 
 
+def off_periods(recorded: Trajectory, again: Trajectory, share: float = 0.01) -> list[float]:
+    """The periods whose applied wrench differs from the rerun's by more than `share` of its
+    largest magnitude, by their start time: in a realtime recording against its lockstep
+    rerun, where a late command was held (a deadline miss) and the two timelines part."""
+    a, b = recorded.tau_applied, again.tau_applied
+    if a.shape != b.shape or a.size == 0:
+        return []
+    scale = np.nanmax(np.abs(b), axis=0)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    off = np.nanmax(np.abs(a - b) / scale, axis=1) > share
+    return [float(recorded.t[k]) for k in np.flatnonzero(off)]
+
+
 def compare_metrics(stored: Mapping[str, Any], again: Mapping[str, Any]) -> list[Signal]:
     """A campaign cell's stored metrics against the rerun's, every number by name."""
     out = []

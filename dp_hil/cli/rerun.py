@@ -48,7 +48,17 @@ def main(args: argparse.Namespace) -> int:
         signals = _cell_again(art, scn)
     else:
         again = _graph(args, scn, mode) if args.graph else _in_process(scn)
-        signals = rerun.compare(art.trajectory, rerun.as_recorded(art, again, scn))
+        again = rerun.as_recorded(art, again, scn)
+        signals = rerun.compare(art.trajectory, again)
+        if art.mode == "realtime":
+            periods = rerun.off_periods(art.trajectory, again)
+            shown = ", ".join(f"{t:.3f}" for t in periods[:12]) + (
+                " ..." if len(periods) > 12 else ""
+            )
+            n = len(periods)
+            where = f", from t = {shown} s" if periods else ""
+            print(f"  the applied wrench off the rerun's by over 1 % in {n} period"
+                  + ("s" if n != 1 else "") + where)  # fmt: skip
     changed = rerun.differences_now(art.provenance, mode)
     noun = "metrics" if art.trajectory is None else "signals"
     return _verdict(art, signals, changed, args.tolerance, noun)
