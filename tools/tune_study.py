@@ -92,9 +92,11 @@ def figure(out: Path, path: Path) -> None:
             ax.set_ylabel("thrust variation [N]")
             ax.set_xscale("log")
             ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=7)
-    fig.suptitle("dp-hil tune: Pareto fronts, the knee (star) and the hand-tuned gains (cross, "
-                 "held-out seeds)")  # fmt: skip
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
+    fig.suptitle("dp-hil tune: each law's trials and front on the search seeds, its knee (star); "
+                 "on the held-out seeds the knee (diamond) and the hand-tuned gains (cross)",
+                 fontsize=10)  # fmt: skip
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -110,9 +112,12 @@ def _draw(ax: Any, data: dict[str, Any], color: str, label: str) -> None:
             color=color, ms=4, label=f"{label}: front")  # fmt: skip
     knee = data["knee"]["values"]
     ax.plot([1e3 * knee[0]], [knee[1]], "*", ms=14, color=color, markeredgecolor="k")
+    held = data["held_out"]["knee"]
+    ax.plot([held["position_rms"]["mean"]], [held["thrust_variation"]["mean"]], "D", ms=7,
+            color=color, markeredgecolor="k", label=f"{label}: knee, held out")  # fmt: skip
     own = data["held_out"]["scenario's own"]
     ax.plot([own["position_rms"]["mean"]], [own["thrust_variation"]["mean"]], "x", ms=10,
-            color=color, label=f"{label}: hand-tuned")  # fmt: skip
+            mew=2, color=color, label=f"{label}: hand-tuned, held out")  # fmt: skip
 
 
 def main() -> int:
