@@ -392,29 +392,31 @@ def tune(
         storage=storage, study_name=name, directions=directions, load_if_exists=True
     )
     done = [t for t in study.trials if t.state.is_finished()]
-    for t in study.trials:  # asked but never told (a batch cut in the middle): failed, and
-        # the study goes on from there (exactly reproducible: interrupted between batches)
-        if t.state == optuna.trial.TrialState.RUNNING:  # (a waiting one, enqueued, is asked)
-            study.tell(t.number, state=optuna.trial.TrialState.FAIL)
     for t in done:
         if t.user_attrs.get("infeasible"):
             counts.refused(str(t.user_attrs["infeasible"]))
     complete = [t for t in done if t.state == optuna.trial.TrialState.COMPLETE]
     counts.repeated = sum(1 for t in complete if t.user_attrs.get("repeats"))
     counts.simulated = len(complete) - counts.repeated
+    cut = _cut_batch(study, tuning)
+    if cut:  # a batch interrupted while it ran: run it again, as it would have gone on
+        _run_batch(study, tuning, cut, evaluate, counts)
+        if on_batch is not None:
+            on_batch(study, counts)
     while len([t for t in study.trials if t.state.is_finished()]) < trials:
         finished = len([t for t in study.trials if t.state.is_finished()])
         size = min(batch, trials - finished)
         study.sampler = make_sampler(sampler, seed, finished // batch, max(2, batch))
-        _one_batch(study, tuning, size, evaluate, counts)
+        _run_batch(study, tuning, _ask(study, tuning, size), evaluate, counts)
         if on_batch is not None:
             on_batch(study, counts)
     return study, counts
 
 
-def _one_batch(study: Any, tuning: Tuning, size: int, evaluate: Evaluate, counts: Counts) -> None:
-    import optuna
+Asked = list[tuple[Any, dict[str, float]]]  # (an Optuna trial, its candidate)
 
+
+def _ask(study: Any, tuning: Tuning, size: int) -> Asked:
     asked = []
     for _ in range(size):
         trial = study.ask()
@@ -423,6 +425,32 @@ def _one_batch(study: Any, tuning: Tuning, size: int, evaluate: Evaluate, counts
             for name, (low, high) in tuning.bounds.items()
         }
         asked.append((trial, values))
+    return asked
+
+
+def _cut_batch(study: Any, tuning: Tuning) -> Asked:
+    """The trials asked but never told (the study was stopped while their batch ran): each
+    with its whole candidate is run again, so the study goes on exactly as an uninterrupted
+    one; one cut while it was being asked (its candidate incomplete) is failed (a waiting one,
+    enqueued by hand, is asked as usual)."""
+    import optuna
+
+    cut: Asked = []
+    for t in study.trials:
+        if t.state != optuna.trial.TrialState.RUNNING:
+            continue
+        if set(t.params) == set(tuning.bounds):
+            cut.append((optuna.trial.Trial(study, t._trial_id), dict(t.params)))
+        else:
+            study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+    return cut
+
+
+def _run_batch(
+    study: Any, tuning: Tuning, asked: Asked, evaluate: Evaluate, counts: Counts
+) -> None:
+    import optuna
+
     # a candidate the study has simulated already (the sampler can ask for one again, e.g.
     # NSGA-II's crossover of two equal parents) is told its stored values, not run again: the
     # same runs would give the same values; the same one twice in a batch runs once

@@ -4,13 +4,13 @@ again through the node graph with --graph."""
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 from typing import Any
 
 from dp_common.choices import Mode
 from dp_hil.cli import options
+from dp_hil.cli.common import interruptible
 
 NAME = "campaign"
 HELP = "a grid of cells on Dask (embedded cluster or --scheduler), resumable"
@@ -52,15 +52,12 @@ def _run_interruptible(args: argparse.Namespace, campaign: Any, out: Path) -> An
     where the shell started it with SIGINT ignored (a background job); None when interrupted."""
     from dp_hil.campaign.runner import run_campaign
 
-    def interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        return run_campaign(
-            campaign, out, args.scheduler, args.workers, timeout_s=args.connect_timeout,
-            batch=args.batch, dashboard=args.dashboard,
-        )  # fmt: skip
+        with interruptible():
+            return run_campaign(
+                campaign, out, args.scheduler, args.workers, timeout_s=args.connect_timeout,
+                batch=args.batch, dashboard=args.dashboard,
+            )  # fmt: skip
     except KeyboardInterrupt:
         stored = len(list((out / "cells").glob("*.json"))) if (out / "cells").exists() else 0
         print(
@@ -69,9 +66,6 @@ def _run_interruptible(args: argparse.Namespace, campaign: Any, out: Path) -> An
             file=sys.stderr,
         )
         return None
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def _summarise(campaign: Any, outcome: Any, out: Path) -> int:

@@ -1,10 +1,14 @@
 """What several commands do with a scenario: load it with the command's timing, and say when
-its steady disturbance cannot be held."""
+its steady disturbance cannot be held; a long command stopped by a signal."""
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
 
 from dp_hil.scenario.scenario import Scenario, load_scenario
 
@@ -29,3 +33,19 @@ def check_feasibility(scn: Scenario, strict: bool) -> None:
             if strict:
                 raise ValueError(text)
             print(f"warning: {text}", file=sys.stderr)
+
+
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """SIGINT and SIGTERM raise KeyboardInterrupt inside (so `finally` closes the workers), also
+    where the shell started the command with SIGINT ignored (a background job)."""
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from dp_hil.cli import options
+from dp_hil.cli.common import interruptible
 
 NAME = "tune"
 HELP = "multi-objective tuning of a law's gains over seeds, stability conditions as constraints"
@@ -139,19 +140,31 @@ def main(args: argparse.Namespace) -> int:
     tuning.probe()  # a box without a feasible candidate: refused before any trial
     out = args.out or Path("runs") / "tune" / f"{name}-{args.law}"
     started = time.monotonic()
-    client = client_for(args.scheduler, args.workers, args.connect_timeout, args.dashboard)
     try:
-        workers = max(1, len(client.scheduler_info().get("workers", {})))
-        batch = args.batch or 2 * workers
-        study, counts = tune(
-            tuning, args.trials, out, on_dask(client), args.seed, args.sampler, batch,
-            on_batch=_progress(args.trials, started, tuning.objectives),
-        )  # fmt: skip
-        pareto = front(study)
-        best = knee(pareto, args.knee_within)
-        held = held_out(tuning, {"knee": best.params, "scenario's own": None}, on_dask(client))
-    finally:
-        close_client(client)
+        with interruptible():
+            client = client_for(args.scheduler, args.workers, args.connect_timeout, args.dashboard)
+            try:
+                workers = max(1, len(client.scheduler_info().get("workers", {})))
+                batch = args.batch or 2 * workers
+                study, counts = tune(
+                    tuning, args.trials, out, on_dask(client), args.seed, args.sampler, batch,
+                    on_batch=_progress(args.trials, started, tuning.objectives),
+                )  # fmt: skip
+                pareto = front(study)
+                best = knee(pareto, args.knee_within)
+                held = held_out(
+                    tuning, {"knee": best.params, "scenario's own": None}, on_dask(client)
+                )
+            finally:
+                close_client(client)
+    except KeyboardInterrupt:
+        print(
+            f"\ntune interrupted: {_told(out)} of {args.trials} trials stored in "
+            f"{out / 'study.db'}; the same command resumes (a batch cut in the middle is run "
+            "again: the same trials as if never stopped)",
+            file=sys.stderr,
+        )
+        return 130
     wall = time.monotonic() - started
     header = [
         f"# dp-hil tune {name}: {args.law}, objectives {', '.join(tuning.objectives)}",
@@ -170,6 +183,20 @@ def main(args: argparse.Namespace) -> int:
     print(text)
     print(f"front {out / 'front.png'}, report {out / 'tune.md'}", file=sys.stderr)
     return 0
+
+
+def _told(out: Path) -> int:
+    """How many trials the study in `out` has finished (0 if it has none yet)."""
+    import optuna
+
+    if not (out / "study.db").exists():  # stopped before the first trial
+        return 0
+    storage = f"sqlite:///{out / 'study.db'}"
+    finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)
+    return sum(
+        len(optuna.load_study(study_name=s.study_name, storage=storage).get_trials(states=finished))
+        for s in optuna.get_all_study_summaries(storage)
+    )
 
 
 def _progress(trials: int, started: float, objectives: tuple[str, ...]) -> Any:

@@ -112,6 +112,29 @@ def test_the_same_seed_gives_the_same_trials_interrupted_or_not(tmp_path: Path) 
     assert front(whole)  # and the feasible ones made a front
 
 
+def test_a_study_stopped_while_a_batch_ran_goes_on_as_if_never_stopped(tmp_path: Path) -> None:
+    t = tuning()
+    whole, _ = tune(t, 6, tmp_path / "whole", in_process, seed=3, batch=2)
+    batches = 0
+
+    def stopped_in_the_second_batch(jobs: Any) -> Any:
+        nonlocal batches
+        batches += 1
+        if batches == 2:
+            raise KeyboardInterrupt  # Ctrl-C while the batch's runs are out
+        return in_process(jobs)
+
+    with pytest.raises(KeyboardInterrupt):
+        tune(t, 6, tmp_path / "cut", stopped_in_the_second_batch, seed=3, batch=2)
+    resumed, counts = tune(t, 6, tmp_path / "cut", in_process, seed=3, batch=2)
+
+    def trials(study: Any) -> list[tuple[Any, ...]]:
+        return [(t.number, t.params, t.values, t.state) for t in study.trials]
+
+    assert trials(resumed) == trials(whole)
+    assert counts.simulated + counts.repeated + counts.infeasible == 6
+
+
 def test_the_knee_is_the_fronts_point_nearest_the_utopia_point() -> None:
     points = [SimpleNamespace(values=v) for v in ([1.0, 10.0], [1.5, 3.0], [2.5, 1.0])]
     # log-scaled: (0, 1), (0.44, 0.52), (1, 0): the middle one is nearest (0, 0)
