@@ -158,7 +158,7 @@ class PlantNode(DpNode[PlantSettings]):
         self._missed_steps: list[int] = []
         self._schedule = Schedule(self._dt)
         self._watchdog = CommandWatchdog(s.command_timeout_periods, s.command_timeout_action)
-        self._latency = LatencyStats()
+        self._latency = LatencyStats(self._dt)
         self._counts = Counts()
         self._timeout_reported_k = -1
         self._tick_timer: Timer | None = None
@@ -538,7 +538,8 @@ class PlantNode(DpNode[PlantSettings]):
         return (
             f"deadline misses {c.deadline_misses}, late {c.late_commands}, "
             f"lockstep timeouts {c.lockstep_timeouts}, watchdog events {w.events} "
-            f"({w.steps} steps), saturated steps {c.saturated_steps}, {lat}"
+            f"({w.steps} steps), saturated steps {c.saturated_steps}, {lat}, commands late "
+            f"{self._latency.late} / too late {self._latency.too_late} of {self._latency.count}"
             + (f", missed steps {self._missed_steps}" if self._missed_steps else "")
         )
 
@@ -562,6 +563,8 @@ class PlantNode(DpNode[PlantSettings]):
             clock_reanchors=c.clock_reanchors,
             inject_sensor_fault=str(self.settings.inject_sensor_fault),
             samples=self._latency.count,
+            late_latencies=self._latency.late,
+            too_late_latencies=self._latency.too_late,
             last_sample_answered=self._final_answered,
             finished=self._finished,
             implausible=self._implausible,

@@ -35,6 +35,8 @@ class PlantReport:
     clock_reanchors: int = 0
     inject_sensor_fault: str = "none"
     samples: int = 0  # commands whose latency was measured
+    late_latencies: int = 0  # of them, over min(0.2 period, 5 ms) but not too late
+    too_late_latencies: int = 0  # over min(period, 50 ms) (dp_plant/supervision.py)
     last_sample_answered: bool = False  # the command for the last sample came
     finished: bool = False  # after duration_s (or an implausible state): no more steps
     implausible: str = ""  # why the vessel's state left every plausible one ("": it did not)

@@ -78,20 +78,36 @@ class Schedule:
         return done
 
 
+def lateness_bounds_ms(period_s: float) -> tuple[float, float]:
+    """The classes ROS 2's performance tools count a loop's latency in: late above
+    min(0.2 period, 5 ms), too late above min(period, 50 ms) [ms]."""
+    period_ms = 1e3 * period_s
+    return min(0.2 * period_ms, 5.0), min(period_ms, 50.0)
+
+
 @dataclass
 class LatencyStats:
-    """State k out -> command k in [ms] over the last STATS_WINDOW samples (max: whole run), and
-    the ticks' lateness."""
+    """State k out -> command k in [ms] over the last STATS_WINDOW samples (max: whole run), the
+    ticks' lateness, and over the whole run the commands late and too late for the period
+    (`lateness_bounds_ms`; the two are disjoint: a too late one is not also counted late)."""
 
+    period_s: float = math.inf
     latencies: deque[float] = field(default_factory=lambda: deque(maxlen=STATS_WINDOW))
     lateness: deque[float] = field(default_factory=lambda: deque(maxlen=STATS_WINDOW))
     count: int = 0
     max_ms: float = 0.0
+    late: int = 0
+    too_late: int = 0
 
     def add(self, ms: float) -> None:
         self.latencies.append(ms)
         self.count += 1
         self.max_ms = max(self.max_ms, ms)
+        late_ms, too_late_ms = lateness_bounds_ms(self.period_s)
+        if ms > too_late_ms:
+            self.too_late += 1
+        elif ms > late_ms:
+            self.late += 1
 
     def figures(self) -> dict[str, float]:
         if not self.latencies:

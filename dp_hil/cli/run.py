@@ -185,7 +185,14 @@ def _report(args: argparse.Namespace, scn: Any, result: Any) -> int:
         f"graph run ({graph['mode']}): {graph['wall_time_s']:.1f} s wall, "
         f"real-time factor {graph['real_time_factor']:.2f}, deadline misses "
         f"{graph['deadline_misses']}, loop latency p50 {graph['latency_p50_ms']} ms / "
-        f"p99 {graph['latency_p99_ms']} ms; artefacts in {result.out_dir}",
+        f"p99 {graph['latency_p99_ms']} ms"
+        + (
+            f", commands late {graph['late_latencies']} / too late {graph['too_late_latencies']}"
+            " (over min(0.2 period, 5 ms) / min(period, 50 ms))"
+            if graph["mode"] == "realtime"
+            else ""
+        )
+        + f"; artefacts in {result.out_dir}",
         file=stream,
     )
     for event in graph.get("node_events", []):

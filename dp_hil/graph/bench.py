@@ -114,7 +114,8 @@ def graph(
             executor=executor,
         )
     g = run.metrics["graph"]
-    keys = ("latency_p50_ms", "latency_p99_ms", "latency_max_ms", "deadline_misses", "samples")
+    keys = ("latency_p50_ms", "latency_p99_ms", "latency_max_ms", "deadline_misses", "samples",
+            "late_latencies", "too_late_latencies")  # fmt: skip
     return {
         "mode": mode,
         "rate_hz": rate_hz,
@@ -246,27 +247,29 @@ def profile_table(result: dict[str, Any]) -> str:
 def table(result: dict[str, Any]) -> str:
     f = "{:.1f}".format
     lines = [
-        "| part | steps/s | RTF | latency p50 / p99 / max [ms] | misses / samples |",
-        "|---|---|---|---|---|",
-        f"| (a) in-process loop | {f(result['in_process']['steps_per_s'])} | - | - | - |",
+        "| part | steps/s | RTF | latency p50 / p99 / max [ms] | misses / samples | "
+        "late / too late |",
+        "|---|---|---|---|---|---|",
+        f"| (a) in-process loop | {f(result['in_process']['steps_per_s'])} | - | - | - | - |",
     ]
     for kind, r in result["bare_chain"].items():
         lines.append(
             f"| (b) bare chain, {kind} executor | {f(r['steps_per_s'])} | "
             f"{r['steps_per_s'] / 100:.2f} | {r['round_trip_p50_ms']:.2f} / "
-            f"{r['round_trip_p99_ms']:.2f} / {r['round_trip_max_ms']:.2f} (round trip) | - |"
+            f"{r['round_trip_p99_ms']:.2f} / {r['round_trip_max_ms']:.2f} (round trip) | - | - |"
         )
     for key, r in result["lockstep"].items():
         lines.append(
             f"| (c) dp_hil lockstep, {key} | {f(r['steps_per_s'])} | "
             f"{r['real_time_factor']:.2f} | {r['latency_p50_ms']} / {r['latency_p99_ms']} / "
-            f"{r['latency_max_ms']} | - |"
+            f"{r['latency_max_ms']} | - | - |"
         )
     for rate, r in result["realtime"].items():
         lines.append(
             f"| (d) dp_hil realtime {rate} | - | {r['real_time_factor']:.2f} | "
             f"{r['latency_p50_ms']} / {r['latency_p99_ms']} / {r['latency_max_ms']} | "
-            f"{r['deadline_misses']} / {r['samples']} |"
+            f"{r['deadline_misses']} / {r['samples']} | {r.get('late_latencies', '-')} / "
+            f"{r.get('too_late_latencies', '-')} |"
         )
     lines.append("")
     lines += [f"- {k}: {v:.2f}" for k, v in result["ratios"].items()]

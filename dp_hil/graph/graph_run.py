@@ -686,6 +686,8 @@ class GraphRun:
             "late_commands": plant.late_commands,
             "lockstep_timeouts": plant.lockstep_timeouts,
             "samples": plant.samples,
+            "late_latencies": plant.late_latencies,
+            "too_late_latencies": plant.too_late_latencies,
             **{k: plant.latency_ms.get(k) for k in LATENCY_FIGURES},
             "messages": {topic: len(records) for topic, records in samples.items()},
             "omega_hat_max_abs": _number(self.mon.report("controller").values, "omega_hat_max_abs"),

@@ -11,6 +11,8 @@ def test_a_report_read_back_from_its_values_is_the_report() -> None:
         step=42,
         sim_time_s=2.1,
         deadline_misses=3,
+        late_latencies=7,
+        too_late_latencies=2,
         last_sample_answered=True,
         finished=True,
         implausible="speed 51 beyond 50 m/s",

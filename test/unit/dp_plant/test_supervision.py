@@ -13,6 +13,7 @@ from dp_plant.supervision import (
     Schedule,
     SentSamples,
     drift_ns,
+    lateness_bounds_ms,
 )
 
 HELD = np.array([1.0, 2.0, 0.5])
@@ -62,6 +63,23 @@ def test_latency_figures_are_percentiles_of_the_window_and_the_max_of_the_run() 
     figures = stats.figures()
     assert figures["latency_p50_ms"] == 3.0 and figures["latency_max_ms"] == 100.0
     assert stats.count == 5 and figures["tick_late_max_ms"] == 0.2
+
+
+@pytest.mark.parametrize(
+    ("rate_hz", "bounds"),
+    [(100.0, (2.0, 10.0)), (200.0, (1.0, 5.0)), (10.0, (5.0, 50.0)), (1.0, (5.0, 50.0))],
+)
+def test_lateness_classes_are_min_of_a_fifth_period_and_5_ms_and_of_a_period_and_50_ms(
+    rate_hz: float, bounds: tuple[float, float]
+) -> None:
+    assert lateness_bounds_ms(1.0 / rate_hz) == pytest.approx(bounds)
+
+
+def test_a_command_is_counted_late_or_too_late_never_both() -> None:
+    stats = LatencyStats(period_s=0.01)  # 100 Hz: late above 2 ms, too late above 10 ms
+    for ms in (1.9, 2.0, 2.1, 9.9, 10.0, 10.1, 60.0):
+        stats.add(ms)
+    assert (stats.count, stats.late, stats.too_late) == (7, 3, 2)  # 2.1, 9.9, 10; 10.1, 60
 
 
 def test_a_sample_is_answered_once_and_only_recent_ones_are_kept() -> None:
