@@ -31,10 +31,11 @@ typecheck: $(STAMP)
 	$(VENV)/bin/mypy
 
 # The tiers (test/README.md): unit and loop tests are CPU only and share both cores (pytest-xdist);
-# node and graph tests start DDS participants and real processes, one test at a time.
+# node and graph tests start DDS participants and real processes, one test at a time; each tier
+# ends with its slowest tests (--durations), where a shorter suite starts.
 test: lint typecheck
-	$(PY) -m pytest -n 2 --dist worksteal test/unit test/loop
-	$(PY) -m pytest test/node test/graph
+	$(PY) -m pytest -n 2 --dist worksteal --durations=15 test/unit test/loop
+	$(PY) -m pytest --durations=25 test/node test/graph
 
 # the edit loop: lint, types and the unit tests
 test-fast: lint typecheck
