@@ -45,6 +45,7 @@ OBJECTIVES: dict[str, tuple[str, str, float]] = {
 DOFS = ("surge", "sway", "yaw")
 SAMPLERS = ("nsga2", "tpe")
 KNEE_WITHIN = 3.0  # the knee: of the front's part within 3 x the best first objective
+KNEE_RESOLUTION = math.log(1.01)  # on the knee's log scale: objectives within 1 % are alike
 Cells = list[tuple[str, dict[str, dict[str, Any]]]]  # (name, node parameters) per run
 Evaluate = Callable[[list[Cells]], list[list[dict[str, Any]]]]  # each job's results, in order
 
@@ -174,20 +175,23 @@ class Tuning:
     def _floors(self) -> dict[str, list[float]]:
         if self.law != "pid":
             return {}
-        floor = [0.0, 0.0, 0.0]
-        for sea in self.seas:
-            from dp_control.pid import PidConfig
+        import numpy as np
 
+        from dp_common.validation import matrix3
+        from dp_hil.scenario.scenario import CONTRACTS, PID_DAMPING_MARGIN, scenario_parameters
+
+        floor = np.zeros(3)
+        for sea in self.seas:  # the controller's model as its parameters give it (not built:
+            # the scenario's own gains need not hold the bound)
             try:
-                law = scenario_from_dict(self.candidate_data(None, 0, sea)).controller.config.law
-            except ValueError:
-                return {}  # the scenario's own gains do not build: no floor, the contract says
-            if not isinstance(law, PidConfig):
-                return {}
-            m = [float(law.model.M[i, i]) for i in range(3)]
-            d = [float(law.model.D[i, i]) for i in range(3)]
-            floor = [max(f, 1.02 * di / (3.0 * mi)) for f, di, mi in zip(floor, d, m, strict=True)]
-        return {"omega": floor}
+                params = scenario_parameters(self.candidate_data(None, 0, sea))
+                values = CONTRACTS["controller"].values(params.get("controller"))
+                m = np.diag(matrix3("vessel.M", values["vessel.M"]))
+                d = np.diag(matrix3("vessel.D", values["vessel.D"]))
+            except (ValueError, KeyError):
+                return {}  # the contract says what is wrong, candidate by candidate
+            floor = np.maximum(floor, PID_DAMPING_MARGIN * d / (3.0 * m))
+        return {"omega": [float(f) for f in floor]}
 
     def probe(self) -> None:
         """ValueError when the box holds no feasible candidate that a probe finds: every gain at
@@ -507,7 +511,9 @@ def knee(trials: Sequence[Any], within: float = KNEE_WITHIN) -> Any:
     best (a front of one: that one; a tie: the better first objective). A front's end that lost
     the station (a position RMS 100 times the best for a little less thrust) is on the front,
     and stays in its table and figure, but is no candidate for the knee and does not squash
-    the rest together; the log scale counts a factor the same wherever it is."""
+    the rest together; the log scale counts a factor the same wherever it is. An objective
+    that spans less than KNEE_RESOLUTION over that part (every trial saturated alike) is
+    scaled by that, not blown up to [0, 1]: a difference in its last digits is no trade-off."""
     if not trials:
         raise ValueError("no feasible candidate was simulated: the front is empty")
     best = min(t.values[0] for t in trials)
@@ -519,7 +525,7 @@ def knee(trials: Sequence[Any], within: float = KNEE_WITHIN) -> Any:
     logs = [[math.log(max(v, tiny)) for v in t.values] for t in held]
     columns = list(zip(*logs, strict=True))
     lows = [min(c) for c in columns]
-    spans = [(max(c) - min(c)) or 1.0 for c in columns]
+    spans = [max(max(c) - min(c), KNEE_RESOLUTION) for c in columns]
 
     def distance(i: int) -> float:
         return math.hypot(*((v - lo) / s for v, lo, s in zip(logs[i], lows, spans, strict=True)))

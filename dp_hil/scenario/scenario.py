@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from dp_allocation.allocation import AllocationConfig, Feasibility, feasibility
@@ -175,6 +176,19 @@ def bandwidth(spec: VesselSpec) -> float:
     return DP_BANDWIDTH_RAD_S * math.sqrt(spec.scale)
 
 
+PID_DAMPING_MARGIN = 1.02  # PID's omega at least this x d / (3 m) per DOF (kd >= 0, in rounding)
+
+
+def pid_bandwidth(spec: VesselSpec) -> list[float]:
+    """PID's omega per DOF: the vessel's bandwidth, raised in a DOF whose own damping is faster
+    to PID_DAMPING_MARGIN x d / (3 m) (the triple-pole design's derivative gain 3 m omega - d
+    would be negative below it; CSAD's sway and yaw, the OSV's yaw)."""
+    omega = bandwidth(spec)
+    m, d = np.diag(np.asarray(spec.model.M)), np.diag(np.asarray(spec.model.D))
+    floor = PID_DAMPING_MARGIN * d / (3.0 * m)
+    return [max(omega, float(f)) for f in floor]
+
+
 def derived_gains(spec: VesselSpec) -> dict[str, Any]:
     """Gains from the vessel (explicit ones override): with omega its bandwidth, K1 = omega I
     (z1 decays at omega), K2 = 2 omega M (M z2_dot = -K2 z2 + d~: the inner loop twice as
@@ -211,7 +225,7 @@ def _vessel_data(data: Mapping[str, Any]) -> Mapping[str, Any]:
                 "wind": dict(spec.wind),
                 "waves": dict(spec.waves),
                 "gains": derived_gains(spec),
-                "pid": {"omega": [bandwidth(spec)] * 3},
+                "pid": {"omega": pid_bandwidth(spec)},
             }
             if any(t.rotates for t in spec.thrusters):  # B^-1 cannot turn an azimuth
                 extra["allocation"] = {"method": "constrained"}

@@ -152,6 +152,34 @@ def test_a_front_end_that_lost_the_station_does_not_choose_the_knee() -> None:
         knee([])
 
 
+def test_an_objective_alike_over_the_front_does_not_choose_the_knee() -> None:
+    """Every trial saturated alike (CSAD in calm water: thrust variation 0.1857 N on each, in
+    its last digits apart): scaled to [0, 1] they would pick 354 mm over 327 mm; below 1 %
+    apart they are alike, and the better position is the knee."""
+    values = ([326.8, 0.18570003], [353.9, 0.18570001], [356.1, 0.18570000])
+    points = [SimpleNamespace(values=v) for v in values]
+    assert knee(points) is points[0]
+
+
+def test_pid_gains_derived_from_a_vessel_hold_the_damping_bound_per_dof() -> None:
+    """CSAD's sway and yaw, the OSV's yaw are damped faster than the vessel's bandwidth: there
+    PID's omega is 1.02 x d / (3 m) (else kd < 0, and the scenario's PID would not build)."""
+    import numpy as np
+
+    from dp_hil.scenario.scenario import bandwidth, pid_bandwidth
+    from dp_hil.scenario.vessels import load_vessel
+
+    for name in ("cs2", "csad", "osv"):
+        spec = load_vessel(name)
+        m, d = np.diag(np.asarray(spec.model.M)), np.diag(np.asarray(spec.model.D))
+        omega = np.asarray(pid_bandwidth(spec))
+        assert np.all(3.0 * m * omega - d > 0.0)
+        assert np.allclose(omega, np.maximum(bandwidth(spec), 1.02 * d / (3.0 * m)))
+    for name in ("csad_calm", "osv_moderate"):
+        data = {**read_scenario_data(SCENARIOS / f"{name}.yaml"), "control_law": "pid"}
+        assert scenario_from_dict(data).controller is not None  # builds
+
+
 def test_dp_hil_tune_writes_the_front_the_knee_and_the_held_out_comparison(
     tmp_path: Path,
 ) -> None:
