@@ -23,6 +23,7 @@ batch give the same trials whether the study ran at once or was interrupted betw
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -53,13 +54,17 @@ Evaluate = Callable[[list[Cells]], list[list[dict[str, Any]]]]  # each job's res
 @dataclass(frozen=True)
 class Gain:
     """One gain searched per DOF: where it goes in the scenario data (section, key), its range
-    (log-uniform)."""
+    (log-uniform), for CyberShip II; `powers` (per DOF, or one) of the vessel's reference
+    scale r (its length over CyberShip II's) carry the range to any vessel by Froude
+    similarity (a rate x r^-0.5, a force per speed x r^2.5, a moment per yaw rate x r^4.5;
+    dp_common/similarity.py); None: the range as it is, on every vessel."""
 
     section: str
     key: str
     low: float
     high: float
     per_dof: bool = True  # else one value (e.g. the estimator's bandwidth)
+    powers: tuple[float, ...] | None = None
 
     def names(self) -> list[str]:
         return [f"{self.key}.{dof}" for dof in DOFS] if self.per_dof else [self.key]
@@ -75,19 +80,22 @@ class Law:
 
 # The passive observer's bandwidth (dp_observer/estimator.py), searched beside either law's
 # gains when the scenario measures its sensors (with ideal ones there is no estimator)
-ESTIMATOR = Gain("estimator", "bandwidth_rad_s", 0.2, 3.0, per_dof=False)
+RATE, DAMPING = (-0.5, -0.5, -0.5), (2.5, 2.5, 4.5)
+ESTIMATOR = Gain("estimator", "bandwidth_rad_s", 0.2, 3.0, per_dof=False, powers=(-0.5,))
 SPACES: dict[str, Law] = {
     "backstepping": Law(
         {"control_law": "backstepping", "observer": "nonlinear"},
         (
             # from a little below the bounds of eq 18-19 (K0 > I, K1 > I/2, K2 > I): the search
             # sees where they refuse without spending most of its budget there
-            Gain("gains", "K0", 0.8, 50.0),
-            Gain("gains", "K1", 0.4, 20.0),
-            Gain("gains", "K2", 0.8, 50.0),
+            Gain("gains", "K0", 0.8, 50.0, powers=RATE),
+            Gain("gains", "K1", 0.4, 20.0, powers=RATE),
+            Gain("gains", "K2", 0.8, 50.0, powers=DAMPING),
             ESTIMATOR,
         ),
     ),
+    # PID's bandwidth as it is: its range spans full-scale to model-scale bandwidths, and its
+    # low end is raised to the hull's own damping per DOF anyway (Tuning.bounds)
     "pid": Law(
         {"control_law": "pid", "observer": "none"}, (Gain("pid", "omega", 0.02, 2.0), ESTIMATOR)
     ),
@@ -152,10 +160,11 @@ class Tuning:
             if (not self.gains or g.key in self.gains)
             and (g is not ESTIMATOR or all(measured(d) for d in self.seas.values()))
         ]
-        return tuple(
-            Gain(g.section, g.key, *self.ranges[g.key]) if g.key in self.ranges else g
+        return tuple(  # a range given by hand is taken as it is, on any vessel
+            dataclasses.replace(g, low=self.ranges[g.key][0], high=self.ranges[g.key][1],
+                                powers=None) if g.key in self.ranges else g
             for g in chosen
-        )
+        )  # fmt: skip
 
     @functools.cached_property
     def bounds(self) -> dict[str, tuple[float, float]]:
@@ -165,12 +174,30 @@ class Tuning:
         contract refuses by a formula. A box wholly below the bound keeps its own range (and
         is refused by the probe)."""
         floors = self._floors()
+        r = self.reference_scale
         out = {}
         for g in self.space:
             for i, name in enumerate(g.names()):
-                low = max(g.low, floors[g.key][i]) if g.per_dof and g.key in floors else g.low
-                out[name] = (low, g.high) if low < g.high else (g.low, g.high)
+                scale = 1.0 if g.powers is None else r ** g.powers[i]
+                box = (g.low * scale, g.high * scale)
+                low = max(box[0], floors[g.key][i]) if g.per_dof and g.key in floors else box[0]
+                out[name] = (low, box[1]) if low < box[1] else box
         return out
+
+    @functools.cached_property
+    def reference_scale(self) -> float:
+        """The vessel's r against CyberShip II (gains.reference_scale, set from a vessel of the
+        library; 1 for CyberShip II), of the first sea (the seas of a campaign share a vessel)."""
+        from dp_hil.scenario.scenario import CONTRACTS, scenario_parameters
+
+        try:
+            params = scenario_parameters(self.candidate_data(None, 0))
+            r = float(
+                CONTRACTS["controller"].values(params.get("controller"))["gains.reference_scale"]
+            )
+        except (ValueError, KeyError):
+            return 1.0  # the contract says what is wrong, candidate by candidate
+        return r if math.isfinite(r) and r > 0.0 else 1.0
 
     def _floors(self) -> dict[str, list[float]]:
         if self.law != "pid":

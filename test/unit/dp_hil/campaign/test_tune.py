@@ -180,6 +180,26 @@ def test_pid_gains_derived_from_a_vessel_hold_the_damping_bound_per_dof() -> Non
         assert scenario_from_dict(data).controller is not None  # builds
 
 
+def test_the_search_box_goes_to_any_vessel_by_froude_similarity() -> None:
+    """CyberShip II's box (r = 1) as it is; CSAD's (r = 2.05) a rate x r^-0.5, K2 in surge and
+    sway x r^2.5, in yaw x r^4.5: its own derived gains inside it (they were outside, and eq
+    18-19 Froude-scaled refused every trial), a range given by hand as it is."""
+    csad = read_scenario_data(SCENARIOS / "csad_calm.yaml")
+    t = tuning(seas={"csad": csad})
+    r = t.reference_scale
+    assert r == pytest.approx(2.054, abs=1e-3)
+    assert t.bounds["K1.sway"] == pytest.approx((0.4 * r**-0.5, 20.0 * r**-0.5))
+    assert t.bounds["K2.surge"] == pytest.approx((0.8 * r**2.5, 50.0 * r**2.5))
+    assert t.bounds["K2.yaw"] == pytest.approx((0.8 * r**4.5, 50.0 * r**4.5))
+    own = scenario_from_dict(csad).controller.config.law
+    for i, dof in enumerate(DOFS):
+        low, high = t.bounds[f"K2.{dof}"]
+        assert low < own.K2[i, i] < high
+    t.probe()  # feasible candidates in it
+    assert tuning().bounds["K2.yaw"] == (0.8, 50.0)  # CyberShip II
+    assert tuning(seas={"csad": csad}, ranges={"K2": (1.0, 9.0)}).bounds["K2.yaw"] == (1.0, 9.0)
+
+
 def test_dp_hil_tune_writes_the_front_the_knee_and_the_held_out_comparison(
     tmp_path: Path,
 ) -> None:
