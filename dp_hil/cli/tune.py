@@ -114,9 +114,54 @@ def seas_of(path: str) -> tuple[dict[str, dict[str, Any]], str]:
 
 def main(args: argparse.Namespace) -> int:
     from dp_hil.campaign import tune_report
-    from dp_hil.campaign.runner import client_for, close_client
+    from dp_hil.campaign.tune import tuned_data
+
+    tuning, name = _tuning(args)
+    if args.trials < 1:
+        raise ValueError(f"--trials: a budget of at least 1 trial, got {args.trials}")
+    tuning.probe()  # a box without a feasible candidate: refused before any trial
+    out = args.out or Path("runs") / "tune" / f"{name}-{args.law}"
+    started = time.monotonic()
+    try:
+        with interruptible():
+            found = _search(args, tuning, out, started)
+    except KeyboardInterrupt:
+        print(
+            f"\ntune interrupted: {_told(out)} of {args.trials} trials stored in "
+            f"{out / 'study.db'}; the same command resumes (a batch cut in the middle is run "
+            "again: the same trials as if never stopped)",
+            file=sys.stderr,
+        )
+        return 130
+    wall = time.monotonic() - started
+    seas, duration = tuning.seas, tuning.data.get("duration_s", "?")
+    header = [
+        f"# dp-hil tune {name}: {args.law}, objectives {', '.join(tuning.objectives)}",
+        "",
+        f"- {args.trials} trials, {args.sampler} (seed {args.seed}), {found.batch} at a time on "
+        f"{found.workers} workers: {wall:.0f} s wall",
+        f"- each trial: {args.seeds} seeds of {duration} s; the knee and the "
+        f"scenario's own gains then on {args.held_out} held-out seeds",
+        f"- seas: {', '.join(seas)}" if len(seas) > 1 else f"- scenario: {name}",
+        "- the knee's scenario"
+        + "".join(f" {out / tune_report.knee_file(s, len(seas))}" for s in seas)
+        + " (`dp-hil run` takes it)",
+    ]
+    knee_data = tuned_data(tuning, found.best.params, f"{name}-{args.law}-knee")
+    text = tune_report.write(
+        out, found.study, found.pareto, found.best, tuning, found.counts, found.held, knee_data,
+        header,
+    )  # fmt: skip
+    print(text)
+    print(f"front {out / 'front.png'}, report {out / 'tune.md'}", file=sys.stderr)
+    return 0
+
+
+def _tuning(args: argparse.Namespace) -> tuple[Any, str]:
+    """The Tuning the arguments ask for (its seas with --thrust-limits, --duration, --rate-hz
+    applied), and the study's name."""
     from dp_hil.campaign.spec import with_thrust_limits
-    from dp_hil.campaign.tune import Tuning, front, held_out, knee, on_dask, tune, tuned_data
+    from dp_hil.campaign.tune import Tuning
 
     seas, name = seas_of(args.scenario)
     for label, data in seas.items():
@@ -135,54 +180,34 @@ def main(args: argparse.Namespace) -> int:
         tuple(g.strip() for g in args.gains.split(",") if g.strip()), ranges(args.range),
         args.min_damping,
     )  # fmt: skip
-    if args.trials < 1:
-        raise ValueError(f"--trials: a budget of at least 1 trial, got {args.trials}")
-    tuning.probe()  # a box without a feasible candidate: refused before any trial
-    out = args.out or Path("runs") / "tune" / f"{name}-{args.law}"
-    started = time.monotonic()
+    return tuning, name
+
+
+def _search(args: argparse.Namespace, tuning: Any, out: Path, started: float) -> Any:
+    """The study on the cluster, its front and knee, and the knee and the scenario's own gains
+    on the held-out seeds; the cluster closed however it ends."""
+    from types import SimpleNamespace
+
+    from dp_hil.campaign.runner import client_for, close_client
+    from dp_hil.campaign.tune import front, held_out, knee, on_dask, tune
+
+    client = client_for(args.scheduler, args.workers, args.connect_timeout, args.dashboard)
     try:
-        with interruptible():
-            client = client_for(args.scheduler, args.workers, args.connect_timeout, args.dashboard)
-            try:
-                workers = max(1, len(client.scheduler_info().get("workers", {})))
-                batch = args.batch or 2 * workers
-                study, counts = tune(
-                    tuning, args.trials, out, on_dask(client), args.seed, args.sampler, batch,
-                    on_batch=_progress(args.trials, started, tuning.objectives),
-                )  # fmt: skip
-                pareto = front(study)
-                best = knee(pareto, args.knee_within)
-                held = held_out(
-                    tuning, {"knee": best.params, "scenario's own": None}, on_dask(client)
-                )
-            finally:
-                close_client(client)
-    except KeyboardInterrupt:
-        print(
-            f"\ntune interrupted: {_told(out)} of {args.trials} trials stored in "
-            f"{out / 'study.db'}; the same command resumes (a batch cut in the middle is run "
-            "again: the same trials as if never stopped)",
-            file=sys.stderr,
-        )
-        return 130
-    wall = time.monotonic() - started
-    header = [
-        f"# dp-hil tune {name}: {args.law}, objectives {', '.join(tuning.objectives)}",
-        "",
-        f"- {args.trials} trials, {args.sampler} (seed {args.seed}), {batch} at a time on "
-        f"{workers} workers: {wall:.0f} s wall",
-        f"- each trial: {n} seeds of {data.get('duration_s', '?')} s; the knee and the "
-        f"scenario's own gains then on {args.held_out} held-out seeds",
-        f"- seas: {', '.join(seas)}" if len(seas) > 1 else f"- scenario: {name}",
-        "- the knee's scenario"
-        + "".join(f" {out / tune_report.knee_file(s, len(seas))}" for s in seas)
-        + " (`dp-hil run` takes it)",
-    ]
-    knee_data = tuned_data(tuning, best.params, f"{name}-{args.law}-knee")
-    text = tune_report.write(out, study, pareto, best, tuning, counts, held, knee_data, header)
-    print(text)
-    print(f"front {out / 'front.png'}, report {out / 'tune.md'}", file=sys.stderr)
-    return 0
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        batch = args.batch or 2 * workers
+        study, counts = tune(
+            tuning, args.trials, out, on_dask(client), args.seed, args.sampler, batch,
+            on_batch=_progress(args.trials, started, tuning.objectives),
+        )  # fmt: skip
+        pareto = front(study)
+        best = knee(pareto, args.knee_within)
+        held = held_out(tuning, {"knee": best.params, "scenario's own": None}, on_dask(client))
+    finally:
+        close_client(client)
+    return SimpleNamespace(
+        study=study, counts=counts, pareto=pareto, best=best, held=held, batch=batch,
+        workers=workers,
+    )  # fmt: skip
 
 
 def _told(out: Path) -> int:
