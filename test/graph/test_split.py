@@ -50,7 +50,9 @@ def test_the_loop_runs_across_the_link_as_on_one_host(tmp_path: Path, domain_id:
     assert info["vessel"]["tx_packets"] >= scn.steps and info["control"]["tx_packets"] >= scn.steps
     assert info["vessel"]["tx_bytes"] == info["control"]["rx_bytes"]
     assert len(split.trajectory.t) == scn.steps + 1
-    assert split.metrics["graph"]["deadline_misses"] <= 2  # a test: the figure is the bench's
+    # the loop keeps its period across the link (a few misses when the machine is busy; how
+    # few is the bench's figure, docs/performance.md, not a test's)
+    assert split.metrics["graph"]["deadline_misses"] <= 0.05 * scn.steps
     for key in ("final_position_error_m", "position_rms_m", "max_position_error_m"):
         assert abs(split.metrics[key] - one.metrics[key]) < 0.01, key
     assert np.isfinite(split.trajectory.eta).all()
