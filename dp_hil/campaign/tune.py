@@ -236,6 +236,26 @@ class Tuning:
             reasons.append(reason)
         raise ValueError(f"the search space holds no feasible candidate: {reasons[-1]}")
 
+    def own(self) -> dict[str, float] | None:
+        """The scenario's own gains (as hand-tuned) as a candidate of the box, each clipped to
+        its range (on a vessel the ranges were carried to, the derived gains are inside them);
+        None when the scenario does not build with them (e.g. its own gains break a bound)."""
+        try:
+            params = scenario_from_dict(self.candidate_data(None, self.seeds[0])).params
+        except ValueError:
+            return None
+        out = {}
+        for gain in self.space:
+            key = f"{gain.section}.{gain.key}"
+            found = [p[key] for p in params.values() if key in p]
+            if not found:
+                return None
+            vector = list(found[0]) if gain.per_dof else [found[0]]
+            for name, value in zip(gain.names(), vector, strict=True):
+                low, high = self.bounds[name]
+                out[name] = min(max(float(value), low), high)
+        return out
+
     def candidate_data(
         self, values: Mapping[str, float] | None, seed: int, sea: str | None = None
     ) -> dict[str, Any]:
@@ -346,7 +366,7 @@ def condition_of(reason: str) -> str:
     return reason[:80]
 
 
-def study_name(tuning: Tuning, seed: int, sampler: str, batch: int) -> str:
+def study_name(tuning: Tuning, seed: int, sampler: str, batch: int, start: bool = True) -> str:
     """Names the study by everything its trials depend on (a resume must be the same study)."""
     text = json.dumps(
         {
@@ -359,6 +379,7 @@ def study_name(tuning: Tuning, seed: int, sampler: str, batch: int) -> str:
             "seed": seed,
             "sampler": sampler,
             "batch": batch,
+            "start": tuning.own() if start else None,
         },
         sort_keys=True,
         default=str,
@@ -404,9 +425,13 @@ def tune(
     sampler: str = "nsga2",
     batch: int = 8,
     on_batch: Callable[[Any, Counts], None] | None = None,
+    start: bool = True,
 ) -> tuple[Any, Counts]:
     """Run the study to `trials` trials (resuming <out>/study.db); evaluate(jobs) runs each
-    job (a candidate's cells: name, params per seed) and gives their results in order."""
+    job (a candidate's cells: name, params per seed) and gives their results in order. With
+    `start`, a new study's trial 0 is the scenario's own gains (Tuning.own): the search starts
+    where the engineer stands, and its front is never worse than the hand-tuned design on the
+    search seeds."""
     import optuna
 
     if trials < 1:
@@ -416,12 +441,15 @@ def tune(
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
     storage = f"sqlite:///{out / 'study.db'}"
-    name = study_name(tuning, seed, sampler, batch)
+    name = study_name(tuning, seed, sampler, batch, start)
     directions = [optuna.study.StudyDirection.MINIMIZE] * len(tuning.objectives)
     counts = Counts()
     study = optuna.create_study(
         storage=storage, study_name=name, directions=directions, load_if_exists=True
     )
+    own = tuning.own() if start else None
+    if own is not None and not study.trials:  # a new study (a resumed one has it already)
+        study.enqueue_trial(own)
     done = [t for t in study.trials if t.state.is_finished()]
     for t in done:
         if t.user_attrs.get("infeasible"):

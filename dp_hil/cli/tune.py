@@ -53,6 +53,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "is no knee)")  # fmt: skip
     p.add_argument("--sampler", choices=SAMPLERS, default="nsga2", help="nsga2 (default) or tpe")
     p.add_argument("--seed", type=options.count(0), default=1, help="the sampler's seed (1)")
+    p.add_argument("--start", choices=("own", "none"), default="own",
+                   help="own (default): trial 0 is the scenario's own gains, clipped to the "
+                   "box, so the front is never worse than the hand-tuned design on the search "
+                   "seeds; none: every trial the sampler's")  # fmt: skip
     p.add_argument("--batch", type=options.count(1), default=None,
                    help="trials asked at a time, in parallel (default 2 per worker)")  # fmt: skip
     options.timing(p, "each run's duration_s [s] (default the scenario's)")
@@ -198,6 +202,7 @@ def _search(args: argparse.Namespace, tuning: Any, out: Path, started: float) ->
         study, counts = tune(
             tuning, args.trials, out, on_dask(client), args.seed, args.sampler, batch,
             on_batch=_progress(args.trials, started, tuning.objectives),
+            start=args.start == "own",
         )  # fmt: skip
         pareto = front(study)
         best = knee(pareto, args.knee_within)

@@ -112,6 +112,22 @@ def test_the_same_seed_gives_the_same_trials_interrupted_or_not(tmp_path: Path) 
     assert front(whole)  # and the feasible ones made a front
 
 
+def test_a_new_study_starts_from_the_scenarios_own_gains(tmp_path: Path) -> None:
+    """Trial 0 is the hand-tuned design (the paper's K0 5, K1 2, K2 7), run as the scenario
+    runs it; --start none leaves every trial to the sampler; a gain outside the box is clipped
+    to it."""
+    t = tuning(ranges={"K1": (0.3, 5.0)})
+    study, _ = tune(t, 2, tmp_path / "own", in_process, seed=7, batch=2)
+    assert study.trials[0].params == per_dof(K0=5.0, K1=2.0, K2=7.0)
+    [runs] = in_process([t.cells(None, t.seeds)])
+    assert study.trials[0].values == t.objectives_of([r["metrics"] for r in runs])
+    resumed, _ = tune(t, 4, tmp_path / "own", in_process, seed=7, batch=2)
+    assert [x.params for x in resumed.trials].count(study.trials[0].params) == 1  # not again
+    bare, _ = tune(t, 2, tmp_path / "none", in_process, seed=7, batch=2, start=False)
+    assert bare.trials[0].params != study.trials[0].params
+    assert tuning(ranges={"K1": (3.0, 5.0)}).own() == per_dof(K0=5.0, K1=3.0, K2=7.0)
+
+
 def test_a_study_stopped_while_a_batch_ran_goes_on_as_if_never_stopped(tmp_path: Path) -> None:
     t = tuning()
     whole, _ = tune(t, 6, tmp_path / "whole", in_process, seed=3, batch=2)
