@@ -10,11 +10,16 @@ rescheduled by Dask; a stored cell is never submitted again.
 from __future__ import annotations
 
 import json
+import logging
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -84,14 +89,32 @@ def client_for(
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise ValueError(f"--scheduler {scheduler}: cannot reach it ({reason})") from exc
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host=LOOPBACK,
-        dashboard_address=dashboard,
-    )
+    with _workers_ignore_sigint():
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host=LOOPBACK,
+            dashboard_address=dashboard,
+            silence_logs=logging.ERROR,  # the workers' own: no cancelled task's warning
+        )
     return Client(cluster)
+
+
+@contextmanager
+def _workers_ignore_sigint() -> Iterator[None]:
+    """The embedded workers start with SIGINT ignored (a process started so keeps Python's
+    KeyboardInterrupt off): a Ctrl-C at the terminal, which reaches the whole process group,
+    stops the command, which closes its workers, instead of ending each worker with a
+    traceback. A Ctrl-C in the second the cluster starts is lost."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _reachable(scheduler: str, timeout_s: float) -> None:
@@ -108,7 +131,12 @@ def _reachable(scheduler: str, timeout_s: float) -> None:
 
 
 def close_client(client: Any) -> None:
-    """Close a client and, for an embedded cluster, the cluster with its workers."""
+    """Close a client and, for an embedded cluster, the cluster with its workers. Closed while
+    an interrupt (Ctrl-C, SIGTERM) propagates, quietly: the tasks it cut off end with Dask's
+    and asyncio's tracebacks otherwise, after the command has said what it stored."""
+    if isinstance(sys.exc_info()[1], KeyboardInterrupt):
+        for name in ("asyncio", "distributed"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
     cluster = getattr(client, "cluster", None)
     client.close()
     if cluster is not None:

@@ -183,8 +183,9 @@ def test_the_embedded_cluster_and_its_dashboard_listen_on_the_loopback_address_o
 
 
 def test_sigint_stops_the_campaign_cleanly_and_the_same_command_resumes(tmp_path: Path) -> None:
-    """As a background job (SIGINT ignored by the shell) or at a terminal: interrupted, the
-    campaign keeps its stored cells, closes its workers and says how to resume."""
+    """As a background job (SIGINT ignored by the shell) or at a terminal (Ctrl-C reaches the
+    whole process group, the workers too): interrupted, the campaign keeps its stored cells,
+    closes its workers and says how to resume, without a worker's traceback."""
     import os
     import signal
     import subprocess
@@ -216,13 +217,14 @@ def test_sigint_stops_the_campaign_cleanly_and_the_same_command_resumes(tmp_path
         deadline = time.monotonic() + 60.0
         while not list(out.glob("cells/*.json")) and time.monotonic() < deadline:
             time.sleep(0.2)
-        proc.send_signal(signal.SIGINT)
+        os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C at a terminal: the group
         _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err
     assert "campaign interrupted" in err and "the same command resumes" in err
+    assert "Traceback" not in err, err
     stored = len(list(out.glob("cells/*.json")))
     assert 1 <= stored < 16 and not list(out.glob("cells/*.tmp*"))
     # nothing of the run is left: its process group empties (workers and the resource

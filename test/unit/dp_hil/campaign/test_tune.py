@@ -352,3 +352,45 @@ def test_pids_search_starts_above_its_closed_form_bound_per_dof() -> None:
     lowest = {name: low for name, (low, _) in bounds.items()}
     assert tuning(law="pid").infeasible(lowest) is None  # every DOF at its low end: feasible
     assert tuning().bounds["K1.surge"] == (0.4, 20.0)  # backstepping: the box as it is
+
+
+def test_ctrl_c_at_a_terminal_stops_the_study_and_its_workers_without_a_traceback(
+    tmp_path: Path,
+) -> None:
+    """Ctrl-C reaches the whole process group, the embedded workers too: the study says what
+    it stored, exit 130, and every process of it ends (no worker's KeyboardInterrupt)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "dp_hil", "tune", str(SCENARIOS / "paper.yaml"), "--duration",
+           "4", "--rate-hz", "20", "--trials", "8", "--batch", "2", "--seeds", "1",
+           "--held-out", "1", "--workers", "2", "--dashboard", "none", "--out",
+           str(tmp_path / "study")]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    assert proc.stderr is not None
+    try:
+        for line in proc.stderr:
+            if "2/8:" in line:  # the second batch is out on the workers now
+                break
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGINT)
+        err = proc.stderr.read()
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "tune interrupted" in err and "Traceback" not in err, err
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.2)
+    with pytest.raises(ProcessLookupError):
+        os.killpg(proc.pid, 0)
