@@ -75,6 +75,57 @@ def table(out: Path) -> str:
     return "\n".join(lines)
 
 
+def fronts(out: Path, sea: str, thrusters: str) -> dict[str, list[tuple[float, float]]]:
+    """Each law's front on the search seeds: (position RMS [mm], thrust variation [N])."""
+    got = {}
+    for law in LAWS:
+        path = study_dir(out, sea, thrusters, law) / "front.json"
+        if path.exists():
+            data = json.loads(path.read_text())
+            trials = {t["number"]: t for t in data["trials"]}
+            got[law] = sorted((1e3 * trials[n]["values"][0], trials[n]["values"][1])
+                              for n in data["front"])  # fmt: skip
+    return got
+
+
+def best_within(front: list[tuple[float, float]], thrust: float) -> float | None:
+    """The lowest position RMS of a front at a thrust variation no greater than `thrust`."""
+    within = [rms for rms, variation in front if variation <= thrust]
+    return min(within) if within else None
+
+
+def who_wins(out: Path) -> str:
+    """Per condition, the fronts against each other on the search seeds: how many of a law's
+    front points the other's front dominates, and at each law's knee's thrust variation the
+    other's best position RMS (the same effort, the other law)."""
+    lines = ["| sea | thrusters | front points dominated by the other law's front | "
+             "at the other's knee's thrust variation: position RMS [mm] |",
+             "|---|---|---|---|"]  # fmt: skip
+    for sea in SEAS:
+        for thrusters in THRUSTERS:
+            got = fronts(out, sea, thrusters)
+            if len(got) < 2:
+                continue
+            a, b = (got[law] for law in LAWS)
+            dominated = [sum(any(q[0] <= p[0] and q[1] <= p[1] and q != p for q in other)
+                             for p in mine) for mine, other in ((a, b), (b, a))]  # fmt: skip
+            knees = {}
+            for law in LAWS:
+                data = json.loads((study_dir(out, sea, thrusters, law) / "front.json").read_text())
+                knees[law] = (1e3 * data["knee"]["values"][0], data["knee"]["values"][1])
+            same_effort = []
+            for law, other in (LAWS, LAWS[::-1]):
+                rms = best_within(got[law], knees[other][1])
+                shown = f"{rms:.4g}" if rms is not None else "none that low"
+                same_effort.append(f"{LABELS[law]} {shown} at {knees[other][1]:.3g} N "
+                                   f"({LABELS[other]}'s knee {knees[other][0]:.4g})")  # fmt: skip
+            lines.append(
+                f"| {sea} | {thrusters} | {LABELS[LAWS[0]]} {dominated[0]} of {len(a)}, "
+                f"{LABELS[LAWS[1]]} {dominated[1]} of {len(b)} | {'; '.join(same_effort)} |"
+            )
+    return "\n".join(lines)
+
+
 def figure(out: Path, path: Path) -> None:
     from matplotlib.figure import Figure
 
@@ -137,6 +188,8 @@ def main() -> int:
         run_all(args, extra)
     figure(out, args.figure or out / "fronts.png")
     print(table(out))
+    print()
+    print(who_wins(out))
     return 0
 
 
