@@ -238,8 +238,10 @@ class Tuning:
 
     def own(self) -> dict[str, float] | None:
         """The scenario's own gains (as hand-tuned) as a candidate of the box, each clipped to
-        its range (on a vessel the ranges were carried to, the derived gains are inside them);
-        None when the scenario does not build with them (e.g. its own gains break a bound)."""
+        its range (on a vessel the ranges were carried to, the derived gains are inside them),
+        a matrix gain by its diagonal (the search is per DOF: a vessel's derived K2 = 2 omega M
+        loses its small off-diagonal terms); None when the scenario does not build with them
+        (e.g. its own gains break a bound)."""
         try:
             params = scenario_from_dict(self.candidate_data(None, self.seeds[0])).params
         except ValueError:
@@ -251,6 +253,8 @@ class Tuning:
             if not found:
                 return None
             vector = list(found[0]) if gain.per_dof else [found[0]]
+            if len(vector) == 9:  # a 3 x 3 matrix, row by row
+                vector = vector[::4]
             for name, value in zip(gain.names(), vector, strict=True):
                 low, high = self.bounds[name]
                 out[name] = min(max(float(value), low), high)

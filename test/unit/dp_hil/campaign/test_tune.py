@@ -126,6 +126,10 @@ def test_a_new_study_starts_from_the_scenarios_own_gains(tmp_path: Path) -> None
     bare, _ = tune(t, 2, tmp_path / "none", in_process, seed=7, batch=2, start=False)
     assert bare.trials[0].params != study.trials[0].params
     assert tuning(ranges={"K1": (3.0, 5.0)}).own() == per_dof(K0=5.0, K1=3.0, K2=7.0)
+    csad = read_scenario_data(SCENARIOS / "csad_calm.yaml")  # K2 = 2 omega M: a matrix
+    own = tuning(seas={"csad": csad}).own()
+    m = scenario_from_dict(csad).params["controller"]["gains.K2"]
+    assert own is not None and [own[f"K2.{dof}"] for dof in DOFS] == m[::4]
 
 
 def test_a_study_stopped_while_a_batch_ran_goes_on_as_if_never_stopped(tmp_path: Path) -> None:
