@@ -98,12 +98,16 @@ class LatencyStats:
     max_ms: float = 0.0
     late: int = 0
     too_late: int = 0
+    bounds_ms: tuple[float, float] = field(init=False)  # late, too late: of the period, once
+
+    def __post_init__(self) -> None:
+        self.bounds_ms = lateness_bounds_ms(self.period_s)
 
     def add(self, ms: float) -> None:
         self.latencies.append(ms)
         self.count += 1
         self.max_ms = max(self.max_ms, ms)
-        late_ms, too_late_ms = lateness_bounds_ms(self.period_s)
+        late_ms, too_late_ms = self.bounds_ms
         if ms > too_late_ms:
             self.too_late += 1
         elif ms > late_ms:

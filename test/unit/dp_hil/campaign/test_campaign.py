@@ -17,6 +17,7 @@ from dp_hil.campaign.summary import groups, markdown, stats
 from dp_hil.cli import main
 from test.campaign_specs import TINY, write_spec
 from test.paths import SCENARIOS
+from test.processes import group_ends
 
 
 @pytest.fixture(scope="module")
@@ -229,15 +230,7 @@ def test_sigint_stops_the_campaign_cleanly_and_the_same_command_resumes(tmp_path
     assert 1 <= stored < 16 and not list(out.glob("cells/*.tmp*"))
     # nothing of the run is left: its process group empties (workers and the resource
     # tracker leave within a second or two of the client)
-    deadline = time.monotonic() + 15.0
-    while time.monotonic() < deadline:
-        try:
-            os.killpg(proc.pid, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.2)
-    with pytest.raises(ProcessLookupError):
-        os.killpg(proc.pid, 0)
+    assert group_ends(proc.pid)
     campaign = load_campaign(path)
     resumed = run_campaign(campaign, out, workers=1, progress=None)
     assert len(resumed.reused) == stored and len(resumed.computed) == 16 - stored

@@ -26,6 +26,7 @@ from dp_hil.cli import main
 from dp_hil.cli.tune import seas_of
 from dp_hil.scenario.scenario import read_scenario_data, scenario_from_dict
 from test.paths import SCENARIOS
+from test.processes import group_ends
 
 PAPER = read_scenario_data(SCENARIOS / "paper.yaml")
 SHORT = {**PAPER, "duration_s": 1.0, "rate_hz": 20.0}
@@ -389,12 +390,4 @@ def test_ctrl_c_at_a_terminal_stops_the_study_and_its_workers_without_a_tracebac
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err
     assert "tune interrupted" in err and "Traceback" not in err, err
-    deadline = time.monotonic() + 15.0
-    while time.monotonic() < deadline:
-        try:
-            os.killpg(proc.pid, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.2)
-    with pytest.raises(ProcessLookupError):
-        os.killpg(proc.pid, 0)
+    assert group_ends(proc.pid)
