@@ -14,23 +14,35 @@ from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from dp_hil.bag.bagfile import BagContents, BagMessage, QosDict, read_bag
 from dp_hil.ros.conversions import ns_to_time
 from dp_hil.ros.process import StopFlag
+from dp_hil.ros.qos import LIVELINESS_LEASE_S
 from dp_hil.ros.topics import CLOCK, message_class
 
 
 def qos_profile(offered: Sequence[QosDict]) -> QoSProfile:
-    """The recorded publisher's QoS (the first one, if several published)."""
+    """The recorded publisher's QoS (the first one, if several published), offering the
+    chain's liveliness lease whatever the recording says: the shortest any reader of the
+    graph asks for, so a bag of any age matches every reader."""
     q = offered[0] if offered else {}
     return QoSProfile(
+        liveliness=LivelinessPolicy.AUTOMATIC,
+        liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S),
         history=HistoryPolicy.KEEP_ALL
         if q.get("history") == "keep_all"
         else HistoryPolicy.KEEP_LAST,

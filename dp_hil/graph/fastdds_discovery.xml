@@ -8,8 +8,9 @@
   0.6-0.8 s on the 2-core test machine.
   A participant that dies without saying goodbye (kill -9) stays in everyone's discovery for its
   lease: 20 s by default, measured 19.9 s here; with a 4 s lease and an announcement every
-  0.5 s it is gone in about 4 s. That matters for the one-source rule (dp_hil.ros.node): a
-  respawned node's inputs are ignored (safe state) while its dead predecessor is still there.
+  0.5 s it is gone in about 4 s. The one-source rule (dp_hil.ros.sources) does not wait for
+  that: the chain's writers assert liveliness with a 0.5 s lease (dp_hil.ros.qos), a killed
+  one is dead to its readers within ~1 s, and a respawned node beside it is trusted then.
   A process stalled longer than the lease (SIGSTOP) is dropped and rediscovered when it goes on.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

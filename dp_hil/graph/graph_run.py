@@ -473,8 +473,9 @@ class GraphRun:
         while self.pending:
             name = self.pending.pop(0)
             self.respawns[name] = self.respawns.get(name, 0) + 1
+            started = time.monotonic()
             self.procs[name] = self._start(name, f"{name}.{self.respawns[name]}")
-            until = time.monotonic() + timeout
+            until = started + timeout
             try:
                 self.graph.wait_fresh(name, until)
                 if not self.graph.transition(name, "configure", until):
@@ -482,10 +483,18 @@ class GraphRun:
                 self.graph.transition_until(name, "activate", until)
             except LifecycleError as exc:
                 raise RunError(f"respawning {name}: {exc}") from exc
+            took = time.monotonic() - started  # the process's start, discovery, transitions
             self.mon.event(
-                "ok", f"{name} respawned and active", node=name, respawn=self.respawns[name]
+                "ok",
+                f"{name} respawned and active",
+                node=name,
+                respawn=self.respawns[name],
+                took_s=round(took, 3),
             )
-            print(f"[launcher] {name} respawned ({self.respawns[name]})", file=sys.stderr)
+            print(
+                f"[launcher] {name} respawned ({self.respawns[name]}), active in {took:.2f} s",
+                file=sys.stderr,
+            )
 
     def _lifecycle_event(self, level: str, message: str, values: dict[str, Any]) -> None:
         self.mon.event(level, message, **values)

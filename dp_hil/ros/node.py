@@ -57,7 +57,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType, ROSClock
-from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import (
+    QoSLivelinessChangedInfo,
+    QoSRequestedIncompatibleQoSInfo,
+    SubscriptionEventCallbacks,
+)
 from rclpy.executors import Executor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -256,16 +260,17 @@ class DpNode(LifecycleNode, Generic[T]):
         topic has two readers (both once=True); a message both deliver is taken once."""
         row = BY_NAME[topic]
         reader = _Reader(topic, row.chain, callback, stamp_window, on_invalid, once)
+        watched = source is not None or row.publisher in NODES  # source: not the table's
         sub = self.create_subscription(
             message_class(row.type),
             topic,
             functools.partial(self._through_checks, reader),
             copy_of(qos or PROFILES[row.qos]),
             qos_overriding_options=_overridable(topic) if qos is None else None,
-            event_callbacks=self._debug_incompatible(topic) if quiet_incompatible else None,
+            event_callbacks=self._event_callbacks(topic, reader, quiet_incompatible, watched),
         )
         self._endpoints.append(sub)
-        if source is not None or row.publisher in NODES:  # source: another node than the table's
+        if watched:
             reader.source = self._sources.watch(topic, source or row.publisher, sub)
         self._readers[topic] = reader
         if writers > 0:
@@ -317,14 +322,29 @@ class DpNode(LifecycleNode, Generic[T]):
         self._recent_messages[topic] = recent if seen else [*recent, (now, data)]
         return seen
 
-    def _debug_incompatible(self, topic: str) -> SubscriptionEventCallbacks:
+    def _event_callbacks(
+        self, topic: str, reader: _Reader, quiet_incompatible: bool, watched: bool
+    ) -> SubscriptionEventCallbacks | None:
+        """quiet_incompatible: a publisher this reader cannot match is a debug line (rclpy's
+        default: a warning). watched (a chain input under the one-source rule): a change of its
+        publishers' liveliness (a killed one lost it) makes the rule look again."""
+
         def incompatible(event: QoSRequestedIncompatibleQoSInfo) -> None:
             self.log.debug(
                 f"{topic}: a publisher this reader cannot match (policy "
                 f"{event.last_policy_kind}); another reader of the topic takes it"
             )
 
-        return SubscriptionEventCallbacks(incompatible_qos=incompatible)
+        def liveliness(info: QoSLivelinessChangedInfo) -> None:
+            if reader.source is not None:
+                self._sources.liveliness(reader.source, info)
+
+        if not (quiet_incompatible or watched):
+            return None
+        return SubscriptionEventCallbacks(
+            incompatible_qos=incompatible if quiet_incompatible else None,
+            liveliness=liveliness if watched else None,
+        )
 
     def now_ns(self) -> int | None:
         """The node's time [ns]: its ROS clock (the wall clock + clock_offset_s, or /clock with

@@ -2,26 +2,45 @@
 
 Chain topics (state, estimate, wrench, thrust) are reliable and transient-local with a deep
 history: in lockstep a sample that a late-matching reader missed at start-up would stall the
-loop, and transient-local hands it the samples it missed (up to CHAIN_DEPTH).
+loop, and transient-local hands it the samples it missed (up to CHAIN_DEPTH). Their writers
+assert liveliness automatically with a lease of LIVELINESS_LEASE_S and the chain's readers ask
+for it: a killed writer is seen dead within about 1 s, while its participant stays in
+discovery for its lease (4 s, dp_hil/graph/fastdds_discovery.xml); the one-source rule
+(dp_hil.ros.sources) trusts a respawned node's writer beside it at once. A writer with a longer
+lease (rclpy's default: infinite) cannot match a chain reader; a reader asking nothing (the
+recorder's, rclpy's default) matches them all.
 """
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
 CHAIN_DEPTH = 200
 # Readers that must not lose a sample even when their process lags (launcher monitor,
 # recorder): the DDS layer keeps accepting and acknowledging into this queue while Python
 # catches up; a reader queue of CHAIN_DEPTH drops the oldest samples after a 2 s lag.
 LOSSLESS_READER_DEPTH = 10_000
+LIVELINESS_LEASE_S = 0.5  # chain writers' automatic liveliness (a killed one: dead in ~1 s)
 
 
-def _latched(depth: int) -> QoSProfile:
-    """Reliable, transient-local, keep-last(depth)."""
-    return QoSProfile(
+def _latched(depth: int, lease_s: float | None = None) -> QoSProfile:
+    """Reliable, transient-local, keep-last(depth); lease_s: automatic liveliness with that
+    lease (offered by a writer, asked for by a reader)."""
+    profile = QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL,
     )
+    if lease_s is not None:
+        profile.liveliness = LivelinessPolicy.AUTOMATIC
+        profile.liveliness_lease_duration = Duration(seconds=lease_s)
+    return profile
 
 
 def volatile(depth: int, reliable: bool = False) -> QoSProfile:
@@ -36,7 +55,7 @@ def volatile(depth: int, reliable: bool = False) -> QoSProfile:
     )
 
 
-CHAIN_QOS = _latched(CHAIN_DEPTH)
+CHAIN_QOS = _latched(CHAIN_DEPTH, LIVELINESS_LEASE_S)
 CHAIN_READER_QOS = _latched(LOSSLESS_READER_DEPTH)
 # Operator setpoint: the last one is kept for late joiners.
 SETPOINT_QOS = _latched(1)

@@ -53,7 +53,7 @@ from dp_hil.ros.conversions import (
     stamp_ns,
     tau_from_wrench,
 )
-from dp_hil.ros.qos import CHAIN_QOS, SETPOINT_QOS
+from dp_hil.ros.qos import CHAIN_QOS, LIVELINESS_LEASE_S, SETPOINT_QOS
 from dp_hil.scenario.scenario import (
     load_scenario,
     merged,
@@ -500,16 +500,28 @@ def _row(fault: Fault, lab: Lab, until: float) -> tuple[str, float | None, float
     return row, detected, back, len(window)
 
 
-def _rows(faults: tuple[Fault, ...], lab: Lab) -> list[str]:
+def _rows(
+    faults: tuple[Fault, ...], lab: Lab, respawns: dict[str, float] | None = None
+) -> list[str]:
     """Each fault's table row, asserting it was detected within 3 s and control was back
-    within 10 s (and, for a fault that does not interrupt the loop, that it lost <= 2)."""
+    within 10 s (and, for a fault that does not interrupt the loop, that it lost <= 2).
+    respawns: how long the launcher took to have each killed node active again (its process
+    start, discovery and transitions, which a machine's load can stretch); a kill -9's control
+    is back within 1 s of that, or of its dead predecessor's lost liveliness (the one-source
+    rule does not wait for the predecessor's 4 s lease in discovery)."""
     rows = []
     for fault, following in zip(faults, [*faults[1:], None], strict=True):
         until = following.at if following is not None else math.inf
         row, detected, back, lost = _row(fault, lab, until)
         rows.append(row)
         assert detected is not None and detected < 3.0, (fault.name, lab.logs[-20:])
-        assert back is not None and back < 10.0, (fault.name, row)
+        victim = fault.name.removeprefix("kill -9 ")
+        if respawns is not None and victim in respawns:
+            took = respawns[victim]
+            due = max(took, 2 * LIVELINESS_LEASE_S) + 1.0
+            assert back is not None and back < due, (fault.name, row, f"respawn {took:.2f} s")
+        else:
+            assert back is not None and back < 10.0, (fault.name, row)
         if not fault.interrupts:
             assert lost <= 2, row  # the loop went on (dead reckoning, or nothing to do)
     return rows
@@ -539,7 +551,8 @@ def test_every_fault_is_detected_reacted_to_and_recovered_from(campaign: Any) ->
     deactivated, configured, *refused = _answers(lab)
     assert deactivated is True and configured is False  # done (then undone); refused
     assert [r.successful for r in refused] == [False] * 4, [r.reason for r in refused]
-    fault_table.SECTIONS["faults"][:] = _rows(FAULTS, lab)
+    took = {e["node"]: e["took_s"] for e in events if "respawned" in e["message"]}
+    fault_table.SECTIONS["faults"][:] = _rows(FAULTS, lab, took)
     fault_table.write()
 
 
@@ -767,5 +780,3 @@ def test_a_malformed_file_is_one_line_exit_2_before_any_process_starts(
     assert set(_pids("dp_plant.plant_node")) == before and not (out / "logs").exists()
     message = err[0].replace(str(path), "FILE")
     fault_table.CONFIG_TABLE.append(f"| `dp-hil {command}`: {case} | exit 2 | {message} |")
-
-

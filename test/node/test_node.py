@@ -4,6 +4,8 @@ per chain input."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from typing import Any
 
 import numpy as np
@@ -30,6 +32,7 @@ from dp_hil.ros.conversions import (
 from dp_hil.ros.qos import CHAIN_QOS
 from dp_observer.observer_node import ObserverNode
 from test.node.rig import Probe, parameters, start_parameters
+from test.paths import ROOT
 from test.ros_helpers import bring_up, spin_until
 
 
@@ -225,3 +228,64 @@ def test_every_chain_input_has_one_source_a_stranger_stops_it_until_gone(ros) ->
     assert stamp_ns(out[1]) == 20
     source.destroy_node()
     node.destroy_node()
+
+
+def _chain_source(ns: str) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "test.node.chain_source", ns],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+def test_a_respawned_source_is_trusted_beside_its_dead_predecessor_a_second_live_one_is_not(
+    ros,
+) -> None:
+    """Two live processes named `observer` in the namespace (a second graph) are strangers to
+    each other: the controller computes nothing. One of them killed with SIGKILL stays in
+    discovery for its participant's lease, but its writers lose their liveliness within about
+    1 s: the one alive is trusted again while the dead one is still in the ROS graph (the
+    respawn case; before, the rule waited for the lease)."""
+    ctx, executor = ros
+    ns = "/t_respawn"
+    node = ControllerNode(
+        context=ctx,
+        namespace=ns,
+        parameter_overrides=start_parameters(
+            initial_setpoint=[1.0, 1.0, 0.0], stranger_action="safe"
+        ),
+    )
+    executor.add_node(node)
+    out = Probe(ctx, executor, ns).listen(WrenchStamped, "control/wrench")
+    first = _chain_source(ns)
+    second: subprocess.Popen[bytes] | None = None
+    try:
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert spin_until(
+            executor,
+            lambda: node.trigger_activate() == TransitionCallbackReturn.SUCCESS,
+            timeout_s=20.0,
+        )
+        assert spin_until(executor, lambda: len(out) >= 3)
+        second = _chain_source(ns)
+        pose_topic = f"{ns}/state/pose"
+        assert spin_until(executor, lambda: node.count_publishers(pose_topic) == 2, 20.0)
+        # (the graph may name the newcomer only after its ERROR: node names come later)
+        assert spin_until(executor, lambda: "a second endpoint of that name" in node.status()[1])
+        assert node.status()[0] == DiagnosticStatus.ERROR
+        spin_until(executor, lambda: False, timeout_s=0.3)  # what was in flight
+        held = len(out)
+        spin_until(executor, lambda: False, timeout_s=1.0)
+        assert len(out) == held  # two alive: nothing trusted
+        first.kill()
+        first.wait()
+        assert spin_until(executor, lambda: len(out) > held)  # the live one, within ~1 s
+        assert node.count_publishers(pose_topic) == 2  # the dead one still in discovery
+        assert node.status()[0] != DiagnosticStatus.ERROR
+    finally:
+        for proc in (first, second):
+            if proc is not None:
+                proc.kill()
+                proc.wait()
+        node.destroy_node()
