@@ -71,8 +71,8 @@ class BacksteppingConfig:
         eta_d_ddot: ArrayLike,
     ) -> tuple[FloatArray, FloatArray, None]:
         """The `ControlLaw` protocol: (tau of eq 15, z2 of eq 14, no memory)."""
-        tau = control_law(self, eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
-        return tau, velocity_error(self, eta, nu, eta_d, eta_d_dot), None
+        tau, z2 = _law(self, (eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot))
+        return tau, z2, None
 
 
 def virtual_control(
@@ -119,11 +119,19 @@ def control_law(
 
     Allocation to thrusters (B^-1, limits) is the allocator's job.
     """
+    return _law(cfg, (eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot))[0]
+
+
+def _law(cfg: BacksteppingConfig, inputs: tuple[ArrayLike, ...]) -> tuple[FloatArray, FloatArray]:
+    """(tau of eq 15, z2 of eq 14) of inputs (eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot):
+    z2 computed once for both."""
+    eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot = inputs
     n = np.asarray(nu, float)
     phi_dot = virtual_control_rate(cfg.K1, eta, n, eta_d, eta_d_dot, eta_d_ddot)
     z2 = velocity_error(cfg, eta, n, eta_d, eta_d_dot)
     m, d = cfg.model.M, cfg.model.D
-    return np.asarray(-mv(cfg.K2, z2) + mv(d, n) - np.asarray(d_hat, float) + mv(m, phi_dot))
+    tau = np.asarray(-mv(cfg.K2, z2) + mv(d, n) - np.asarray(d_hat, float) + mv(m, phi_dot))
+    return tau, z2
 
 
 def velocity_error(

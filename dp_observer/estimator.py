@@ -29,8 +29,10 @@ estimate is the measurement, bit for bit.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -205,6 +207,8 @@ def step(
     h = dt / cfg.substeps
     weight = float(cfg.every)
     y0, v0, f0 = state.y, state.nu_m, state.fix
+    if x.ndim == 1 and t.ndim == 1 and f0 is None:
+        return EstimatorState(_step_one(cfg, x, t, h, weight, y0, v0), y, nu_m, fix)
     for _ in range(cfg.substeps):
         k1 = derivative(cfg, x, t, y0, v0, weight, f0)
         k2 = derivative(cfg, x + 0.5 * h * k1, t, y0, v0, weight, f0)
@@ -212,6 +216,112 @@ def step(
         k4 = derivative(cfg, x + h * k3, t, y0, v0, weight, f0)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return EstimatorState(x, y, nu_m, fix)
+
+
+class _One(NamedTuple):
+    """What one vessel's estimator step holds fixed over a period, as floats."""
+
+    gains: tuple[tuple[float, ...], ...]  # K11, K12, K2, K3, K4, K5
+    D: tuple[tuple[float, ...], ...]
+    M_inv: tuple[tuple[float, ...], ...]
+    w2: float  # omega0^2
+    lw: float  # 2 lambda omega0
+    bias_T: float
+    filtered: bool
+    tau: tuple[float, ...]
+    y: tuple[float, ...] | None  # the fix injected over the period (None: none)
+    nu_m: tuple[float, ...] | None  # the velocity measurement
+    weight: float
+
+
+@functools.lru_cache(maxsize=64)
+def _floats(cfg: EstimatorConfig) -> tuple[tuple[tuple[float, ...], ...], ...]:
+    """One vessel's gains K11, K12, K2, K3, K4, K5 and the rows of D and M^-1 as floats."""
+    gains = (cfg.K11, cfg.K12, cfg.K2, cfg.K3, cfg.K4, cfg.K5)
+    as_rows = tuple(tuple(float(g) for g in np.broadcast_to(k, 3)) for k in gains)
+    D, M_inv = (tuple(map(tuple, m.tolist())) for m in (cfg.model.D, cfg.model.M_inv))
+    return as_rows, D, M_inv
+
+
+def _one_rates(c: _One, x: list[float]) -> list[float]:
+    """`derivative` of one vessel in floats, its operations in the same order."""
+    a0, a1, a2, b0, b1, b2, p0, p1, p2, h0, h1, h2, u, v, r = x  # xi1 xi2 eta b_hat nu
+    k11, k12, k2, k3, k4, k5 = c.gains
+    e0 = e1 = e2 = 0.0
+    if c.y is not None:
+        y0, y1, y2 = c.y
+        e0, e1, e2 = (
+            (y0 - p0 - b0, y1 - p1 - b1, y2 - p2 - b2)
+            if c.filtered
+            else (y0 - p0, y1 - p1, y2 - p2)
+        )
+        e2 = (e2 + math.pi) % (2.0 * math.pi) - math.pi
+        e0, e1, e2 = c.weight * e0, c.weight * e1, c.weight * e2
+    cs, sn = math.cos(p2), math.sin(p2)
+    dx1 = dx2 = (0.0, 0.0, 0.0)
+    if c.filtered:
+        dx1 = (b0 + k11[0] * e0, b1 + k11[1] * e1, b2 + k11[2] * e2)
+        dx2 = (
+            -c.w2 * a0 - c.lw * b0 + k12[0] * e0,
+            -c.w2 * a1 - c.lw * b1 + k12[1] * e1,
+            -c.w2 * a2 - c.lw * b2 + k12[2] * e2,
+        )
+    g0, g1, g2 = h0 + k4[0] * e0, h1 + k4[1] * e1, h2 + k4[2] * e2
+    (D0, D1, D2), (M0, M1, M2), (f0, f1, f2) = c.D, c.M_inv, c.tau
+    q0 = -(D0[0] * u + D0[1] * v + D0[2] * r) + (cs * g0 + sn * g1) + f0  # + R^T g + tau
+    q1 = -(D1[0] * u + D1[1] * v + D1[2] * r) + (cs * g1 - sn * g0) + f1
+    q2 = -(D2[0] * u + D2[1] * v + D2[2] * r) + g2 + f2
+    if c.nu_m is not None:
+        m0, m1, m2 = c.nu_m
+        q0 = q0 + c.weight * k5[0] * (m0 - u)
+        q1 = q1 + c.weight * k5[1] * (m1 - v)
+        q2 = q2 + c.weight * k5[2] * (m2 - r)
+    return [
+        *dx1,
+        *dx2,
+        cs * u - sn * v + k2[0] * e0,
+        sn * u + cs * v + k2[1] * e1,
+        r + k2[2] * e2,
+        -h0 / c.bias_T + k3[0] * e0,
+        -h1 / c.bias_T + k3[1] * e1,
+        -h2 / c.bias_T + k3[2] * e2,
+        M0[0] * q0 + M0[1] * q1 + M0[2] * q2,
+        M1[0] * q0 + M1[1] * q1 + M1[2] * q2,
+        M2[0] * q0 + M2[1] * q1 + M2[2] * q2,
+    ]
+
+
+def _step_one(
+    cfg: EstimatorConfig,
+    x0: FloatArray,
+    tau: FloatArray,
+    h: float,
+    weight: float,
+    y: FloatArray | None,
+    nu_m: FloatArray | None,
+) -> FloatArray:
+    """step's RK4 for one vessel in float arithmetic: `derivative`'s operations in the same
+    order, without a numpy call per 3-vector operation (the estimator was a third of the
+    in-process loop's step in a sea); equal to the batch path but for the rounding of the
+    matrix products' summation order."""
+    gains, D, M_inv = _floats(cfg)
+    c = _One(
+        gains, D, M_inv, cfg.omega0**2, 2.0 * cfg.wave_damping * cfg.omega0, cfg.bias_T,
+        cfg.wave_filter, tuple(tau.tolist()), None if y is None else tuple(np.asarray(y).tolist()),
+        None if nu_m is None else tuple(np.asarray(nu_m).tolist()), weight,
+    )  # fmt: skip
+    x = x0.tolist()
+    half, h6 = 0.5 * h, h / 6.0
+    for _ in range(cfg.substeps):
+        r1 = _one_rates(c, x)
+        r2 = _one_rates(c, [xi + half * ki for xi, ki in zip(x, r1)])  # noqa: B905 (15 each)
+        r3 = _one_rates(c, [xi + half * ki for xi, ki in zip(x, r2)])  # noqa: B905
+        r4 = _one_rates(c, [xi + h * ki for xi, ki in zip(x, r3)])  # noqa: B905
+        x = [
+            xi + h6 * (p + 2.0 * q + 2.0 * r + w)
+            for xi, p, q, r, w in zip(x, r1, r2, r3, r4)  # noqa: B905
+        ]
+    return np.array(x)
 
 
 def estimate(state: EstimatorState) -> tuple[FloatArray, FloatArray, FloatArray]:

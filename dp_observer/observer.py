@@ -46,6 +46,11 @@ class ObserverConfig:
     closed_loop_bound: bool = True
     reference_scale: float = 1.0  # the vessel against the paper's model (dp_common.similarity)
     _eig: tuple[FloatArray, FloatArray] = field(init=False, repr=False)
+    K0M: FloatArray = field(init=False, repr=False)  # K0 M of eq (7)
+    K0M_minus_D: FloatArray = field(init=False, repr=False)  # K0 M - D of eq (8)
+    _gains: dict[float, tuple[FloatArray, FloatArray, FloatArray]] = field(
+        init=False, repr=False
+    )  # gains(dt) of each period used (a loop has one or two)
 
     def __post_init__(self) -> None:
         k0 = matrix3("K0", self.K0)
@@ -58,16 +63,30 @@ class ObserverConfig:
             require_min_eigenvalue("K0", k0, rate, rule)
         object.__setattr__(self, "K0", k0)
         object.__setattr__(self, "_eig", np.linalg.eigh(k0))
+        object.__setattr__(self, "K0M", k0 @ self.model.M)
+        object.__setattr__(self, "K0M_minus_D", self.K0M - self.model.D)
+        object.__setattr__(self, "_gains", {})
 
     def gains(self, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(Phi, I - Phi, I - (I - Phi)(K0 dt)^-1) of the exact update, via eigh of K0."""
+        """(Phi, I - Phi, I - (I - Phi)(K0 dt)^-1) of the exact update, via eigh of K0; computed
+        once per period dt."""
+        known = self._gains.get(dt)
+        if known is None:
+            if len(self._gains) > 16:  # periods that vary (a graph's measured ones)
+                self._gains.clear()
+            known = self._gains[dt] = self._exact_gains(dt)
+        return known
+
+    def _exact_gains(self, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         lam, vec = self._eig
         x = lam * dt
         decay = np.exp(-x)
         ramp = 1.0 - (-np.expm1(-x)) / x  # 1 - (1 - e^-x) / x, in [0, 1)
 
         def fn(values: FloatArray) -> FloatArray:
-            return np.asarray((vec * values) @ vec.T)
+            out = np.asarray((vec * values) @ vec.T)
+            out.setflags(write=False)  # kept for the next period
+            return out
 
         return fn(decay), fn(-np.expm1(-x)), fn(ramp)
 
@@ -83,12 +102,12 @@ def initial_state(
     cfg: ObserverConfig, nu0: ArrayLike, d_hat0: ArrayLike = (0.0, 0.0, 0.0)
 ) -> ObserverState:
     """q0 chosen so that the first estimate equals d_hat0 (zero: no prior knowledge)."""
-    return ObserverState(np.asarray(d_hat0, float) - mv(cfg.K0 @ cfg.model.M, nu0))
+    return ObserverState(np.asarray(d_hat0, float) - mv(cfg.K0M, nu0))
 
 
 def estimate(cfg: ObserverConfig, state: ObserverState, nu: ArrayLike) -> FloatArray:
     """Eq (7): d_hat = q + K0 M nu. Body frame, shape (3,), [N, N, N m]."""
-    return np.asarray(state.q + mv(cfg.K0 @ cfg.model.M, nu))
+    return np.asarray(state.q + mv(cfg.K0M, nu))
 
 
 def propagate(
@@ -104,7 +123,7 @@ def propagate(
     nu, nu_next: body velocity at samples k and k+1, shape (3,). tau: generalized thrust acting
     over the sample, shape (3,): commanded B tau_c for eq (8), applied B tau_p for eq (24).
     """
-    k0m_minus_d = cfg.K0 @ cfg.model.M - cfg.model.D
+    k0m_minus_d = cfg.K0M_minus_D
     t = np.asarray(tau, float)
     v0 = mv(k0m_minus_d, nu) + t
     v1 = mv(k0m_minus_d, nu_next) + t

@@ -45,7 +45,7 @@ components do.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -82,6 +82,7 @@ PARTS: dict[str, tuple[str, ...]] = {
     "waves": ("X", "Y", "N", "elevation_m", "x_m", "y_m", "psi_rad"),  # drift; zeta; motion
 }
 PART_NAMES: tuple[str, ...] = tuple(f"{c}.{v}" for c, vs in PARTS.items() for v in vs)
+_NANS = {c: np.full(len(v), np.nan) for c, v in PARTS.items()}  # a part that is off
 
 
 class Environment(Protocol):
@@ -582,6 +583,7 @@ class Weather:
     extra: tuple[Component, ...] = ()  # more sea models, after the four (their draws last)
     components: tuple[Component, ...] = field(init=False, repr=False)
     random: bool = field(init=False, repr=False)
+    _on: tuple[bool, ...] = field(init=False, repr=False)  # each component's `on`, once
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "d", vector("disturbance.d", self.d, 3))
@@ -590,6 +592,7 @@ class Weather:
         )  # fmt: skip
         object.__setattr__(self, "components", parts)
         object.__setattr__(self, "random", any(c.random for c in parts))
+        object.__setattr__(self, "_on", tuple(c.on for c in parts))
 
     @property
     def draws(self) -> int:
@@ -625,8 +628,8 @@ class Weather:
         force: FloatArray | None = None
         current = None
         values: dict[str, FloatArray] = {}
-        for c, own in zip(self.components, state.parts, strict=True):
-            if not c.on:
+        for c, on, own in zip(self.components, self._on, state.parts, strict=True):
+            if not on:
                 continue
             effect = c.act(own, t, psi, nu, self.froude)
             if effect.force is not None:
@@ -637,7 +640,7 @@ class Weather:
         assert force is not None  # the bias around d is always on
         sea = Sea(np.asarray(force), current, values)
         if not self.random:  # all deterministic: no generator to draw from
-            return sea, replace(state, k=state.k + 1)
+            return sea, WeatherState(state.seed, state.k + 1, state.parts)
         w = self._draws(state.seed, state.k + 1)
         parts = tuple(
             c.advance(own, dt, wc, self.froude)
@@ -673,6 +676,10 @@ class Weather:
 def parts_vector(parts: dict[str, FloatArray]) -> FloatArray:
     """The truth topic's values in PART_NAMES order (..., len(PART_NAMES)); NaN for a component
     that is off."""
+    if all(np.ndim(v) == 1 for v in parts.values()):  # one vessel: no broadcasting
+        return np.concatenate(
+            [np.asarray(parts[c], float) if c in parts else _NANS[c] for c in PARTS]
+        )
     lead = np.broadcast_shapes(*(np.shape(v)[:-1] for v in parts.values()))
     return np.concatenate(
         [

@@ -96,7 +96,8 @@ def act(
         step = plant_step(loop.plant, s.plant, u, t, loop.dt, angles=command.angle)
     else:
         u = allocate(loop.allocator, out.tau).u
-        angle = np.broadcast_to(loop.plant.thruster_angles, np.shape(u))
+        fixed = loop.plant.thruster_angles
+        angle = fixed if np.shape(u) == np.shape(fixed) else np.broadcast_to(fixed, np.shape(u))
         allocated = None
         step = plant_step(loop.plant, s.plant, u, t, loop.dt)
     reason = implausible(loop.plausible, loop.eta0, step)
