@@ -9,6 +9,8 @@ phi_dot is analytic: d/dt R^T = r S^T R^T, z1_dot = R nu - eta_d_dot.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -125,6 +127,8 @@ def control_law(
 def _law(cfg: BacksteppingConfig, inputs: tuple[ArrayLike, ...]) -> tuple[FloatArray, FloatArray]:
     """(tau of eq 15, z2 of eq 14) of inputs (eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot):
     z2 computed once for both."""
+    if all(np.ndim(v) == 1 for v in inputs):
+        return _law_one(cfg, inputs)
     eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot = inputs
     n = np.asarray(nu, float)
     phi_dot = virtual_control_rate(cfg.K1, eta, n, eta_d, eta_d_dot, eta_d_ddot)
@@ -132,6 +136,45 @@ def _law(cfg: BacksteppingConfig, inputs: tuple[ArrayLike, ...]) -> tuple[FloatA
     m, d = cfg.model.M, cfg.model.D
     tau = np.asarray(-mv(cfg.K2, z2) + mv(d, n) - np.asarray(d_hat, float) + mv(m, phi_dot))
     return tau, z2
+
+
+@functools.lru_cache(maxsize=64)
+def _rows(cfg: BacksteppingConfig) -> tuple[tuple[tuple[float, ...], ...], ...]:
+    """K1, K2, M, D of one vessel as rows of floats."""
+    return tuple(
+        tuple(map(tuple, np.asarray(m, float).tolist()))
+        for m in (cfg.K1, cfg.K2, cfg.model.M, cfg.model.D)
+    )
+
+
+def _law_one(
+    cfg: BacksteppingConfig, inputs: tuple[ArrayLike, ...]
+) -> tuple[FloatArray, FloatArray]:
+    """_law for one vessel in float arithmetic: the operations of virtual_control_rate,
+    velocity_error and eq (15) in their order (z1 once), without a numpy call per 3-vector."""
+    (x, y, p), (u, v, r), (h0, h1, h2), (xd, yd, pd), (a0, a1, a2), (j0, j1, j2) = (
+        np.asarray(w, float).tolist() for w in inputs
+    )
+    K1, K2, M, D = _rows(cfg)
+
+    def times(m: tuple[tuple[float, ...], ...], w0: float, w1: float, w2: float) -> list[float]:
+        return [row[0] * w0 + row[1] * w1 + row[2] * w2 for row in m]
+
+    c, s = math.cos(p), math.sin(p)
+    z0, z1, z2 = x - xd, y - yd, ((p - pd) + math.pi) % (2.0 * math.pi) - math.pi  # pose_error
+    k0, k1, k2 = times(K1, z0, z1, z2)
+    g0, g1, g2 = a0 - k0, a1 - k1, a2 - k2  # eta_d_dot - K1 z1
+    phi0, phi1, phi2 = c * g0 + s * g1, c * g1 - s * g0, g2  # R^T (...)
+    w0, w1, w2 = (c * u - s * v) - a0, (s * u + c * v) - a1, r - a2  # z1_dot = R nu - eta_d_dot
+    q0, q1, q2 = times(K1, w0, w1, w2)
+    f0, f1, f2 = j0 - q0, j1 - q1, j2 - q2
+    dot0 = r * phi1 + (c * f0 + s * f1)  # r S^T R^T (...) + R^T (...)
+    dot1 = r * -phi0 + (c * f1 - s * f0)
+    dot2 = r * 0.0 + f2
+    e0, e1, e2 = u - phi0, v - phi1, r - phi2  # z2 = nu - phi
+    kz, dn, mp = times(K2, e0, e1, e2), times(D, u, v, r), times(M, dot0, dot1, dot2)
+    tau = [-kz[i] + dn[i] - (h0, h1, h2)[i] + mp[i] for i in range(3)]
+    return np.array(tau), np.array([e0, e1, e2])
 
 
 def velocity_error(

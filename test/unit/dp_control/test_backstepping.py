@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from dp_common.frames import rotation
+from dp_common.vessel import VesselModel
 from dp_control.backstepping import (
     BacksteppingConfig,
     control_law,
@@ -67,3 +68,34 @@ def test_convergence_rate_of_the_paper_gains() -> None:
     # mu = min(2 - 1/2, (7 - 1)/33.8, 5 - 1): the sway inertia limits the rate.
     mu = convergence_rate(np.diag([5.0, 5.0, 5.0]), BacksteppingConfig())
     assert mu == pytest.approx(6.0 / 33.8)
+
+
+COUPLED = VesselModel(
+    M=[[25.8, 0.0, 0.0], [0.0, 33.8, 1.0948], [0.0, 1.0948, 2.76]],
+    D=[[0.72, 0.0, 0.0], [0.0, 0.86, -0.11], [0.0, -0.11, 0.5]],
+)
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        BacksteppingConfig(),
+        BacksteppingConfig(K2=[[8.0, 0.5, 0.0], [0.5, 9.0, 0.2], [0.0, 0.2, 7.5]], model=COUPLED),
+    ],
+    ids=["paper", "coupled hull, full K2"],
+)
+def test_one_vessel_in_floats_equals_the_batch_of_one(cfg: BacksteppingConfig) -> None:
+    """The law's one-vessel path (float arithmetic) against its numpy path on a batch of one:
+    tau and z2 agree to the rounding of the matrix products (headings beyond +-pi, a moving
+    reference)."""
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot = (rng.normal(size=3) * 5.0 for _ in range(6))
+        one = cfg.force(None, 0.05, eta, nu, d_hat, eta_d, eta_d_dot, eta_d_ddot)
+        batch = cfg.force(
+            None, 0.05, eta[None], nu[None], d_hat[None], eta_d[None], eta_d_dot[None],
+            eta_d_ddot[None],
+        )  # fmt: skip
+        for a, b in zip(one[:2], batch[:2], strict=True):
+            assert a.shape == (3,)
+            np.testing.assert_allclose(a, b[0], rtol=1e-13, atol=1e-12)
