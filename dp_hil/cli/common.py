@@ -35,17 +35,44 @@ def check_feasibility(scn: Scenario, strict: bool) -> None:
             print(f"warning: {text}", file=sys.stderr)
 
 
+class Interrupt:
+    """What `interruptible` yields: the signal that came (0: none). Its KeyboardInterrupt can be
+    swallowed where Python ignores exceptions (a weakref callback, a __del__: "Exception
+    ignored in ..."); check() raises it again at a safe point, and the block's end does."""
+
+    def __init__(self) -> None:
+        self.signum = 0
+
+    def check(self) -> None:
+        if self.signum:
+            raise KeyboardInterrupt
+
+
 @contextmanager
-def interruptible() -> Iterator[None]:
+def interruptible() -> Iterator[Interrupt]:
     """SIGINT and SIGTERM raise KeyboardInterrupt inside (so `finally` closes the workers), also
-    where the shell started the command with SIGINT ignored (a background job)."""
+    where the shell started the command with SIGINT ignored (a background job); one that was
+    swallowed ends the block all the same."""
+    asked = Interrupt()
 
     def interrupt(signum: int, frame: Any) -> None:
+        asked.signum = signum
         raise KeyboardInterrupt
 
+    unraisable = sys.unraisablehook
+
+    def swallowed(what: Any) -> None:
+        """A KeyboardInterrupt Python could not raise: kept in `asked`, not printed as an
+        ignored exception's traceback."""
+        if not isinstance(what.exc_value, KeyboardInterrupt):
+            unraisable(what)
+
     previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    sys.unraisablehook = swallowed
     try:
-        yield
+        yield asked
+        asked.check()
     finally:
+        sys.unraisablehook = unraisable
         for sig, handler in previous.items():
             signal.signal(sig, handler)

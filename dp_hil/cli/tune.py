@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -127,8 +128,8 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / "tune" / f"{name}-{args.law}"
     started = time.monotonic()
     try:
-        with interruptible():
-            found = _search(args, tuning, out, started)
+        with interruptible() as asked:
+            found = _search(args, tuning, out, started, asked.check)
     except KeyboardInterrupt:
         print(
             f"\ntune interrupted: {_told(out)} of {args.trials} trials stored in "
@@ -187,9 +188,12 @@ def _tuning(args: argparse.Namespace) -> tuple[Any, str]:
     return tuning, name
 
 
-def _search(args: argparse.Namespace, tuning: Any, out: Path, started: float) -> Any:
+def _search(
+    args: argparse.Namespace, tuning: Any, out: Path, started: float, check: Callable[[], None]
+) -> Any:
     """The study on the cluster, its front and knee, and the knee and the scenario's own gains
-    on the held-out seeds; the cluster closed however it ends."""
+    on the held-out seeds; the cluster closed however it ends. check(): after each batch, raises
+    KeyboardInterrupt if a stop was asked (its first may have been swallowed)."""
     from types import SimpleNamespace
 
     from dp_hil.campaign.runner import client_for, close_client
@@ -201,7 +205,7 @@ def _search(args: argparse.Namespace, tuning: Any, out: Path, started: float) ->
         batch = args.batch or 2 * workers
         study, counts = tune(
             tuning, args.trials, out, on_dask(client), args.seed, args.sampler, batch,
-            on_batch=_progress(args.trials, started, tuning.objectives),
+            on_batch=_progress(args.trials, started, tuning.objectives, check),
             start=args.start == "own",
         )  # fmt: skip
         pareto = front(study)
@@ -229,9 +233,11 @@ def _told(out: Path) -> int:
     )
 
 
-def _progress(trials: int, started: float, objectives: tuple[str, ...]) -> Any:
+def _progress(
+    trials: int, started: float, objectives: tuple[str, ...], check: Callable[[], None]
+) -> Any:
     """After each batch, a line: trials done of the budget, simulated / asked again / refused,
-    and the current front's span of each objective."""
+    and the current front's span of each objective; then check() (a stop asked ends it)."""
     from dp_hil.campaign.tune import OBJECTIVES
 
     def say(study: Any, counts: Any) -> None:
@@ -252,5 +258,6 @@ def _progress(trials: int, started: float, objectives: tuple[str, ...]) -> Any:
             file=sys.stderr,
             flush=True,
         )
+        check()
 
     return say
