@@ -173,7 +173,8 @@ def _law_one(
     dot2 = r * 0.0 + f2
     e0, e1, e2 = u - phi0, v - phi1, r - phi2  # z2 = nu - phi
     kz, dn, mp = times(K2, e0, e1, e2), times(D, u, v, r), times(M, dot0, dot1, dot2)
-    tau = [-kz[i] + dn[i] - (h0, h1, h2)[i] + mp[i] for i in range(3)]
+    d_hat = (h0, h1, h2)
+    tau = [-kz[i] + dn[i] - d_hat[i] + mp[i] for i in range(3)]
     return np.array(tau), np.array([e0, e1, e2])
 
 

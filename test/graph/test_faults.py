@@ -86,6 +86,7 @@ class Fault:
     detect: tuple[str, ...]  # a log line of a node that says it (any of these substrings)
     reaction: str
     interrupts: bool = True  # the loop stops (no commands) while it lasts
+    respawned: str | None = None  # the node the launcher starts again (a kill -9)
     at: float = 0.0  # wall time of the injection (monotonic)
     cleared_at: float = 0.0
 
@@ -255,13 +256,18 @@ def _bad_setpoints(lab: Lab) -> None:
     lab.node.destroy_publisher(pub)
 
 
+def _kill(node: str, module: str, start: float) -> Fault:
+    """kill -9 of a control-side node, which the launcher respawns."""
+    return Fault(
+        f"kill -9 {node}", start, _signal(module, signal.SIGKILL), None, 0.0,
+        ("watchdog: no valid",), "zero thrust (watchdog); launcher respawns it", respawned=node,
+    )  # fmt: skip
+
+
 FAULTS = (
-    Fault("kill -9 observer", 4.0, _signal("dp_observer.observer_node", signal.SIGKILL), None,
-          0.0, ("watchdog: no valid",), "zero thrust (watchdog); launcher respawns it"),
-    Fault("kill -9 controller", 14.0, _signal("dp_control.controller_node", signal.SIGKILL), None,
-          0.0, ("watchdog: no valid",), "zero thrust (watchdog); launcher respawns it"),
-    Fault("kill -9 allocator", 24.0, _signal("dp_allocation.allocator_node", signal.SIGKILL),
-          None, 0.0, ("watchdog: no valid",), "zero thrust (watchdog); launcher respawns it"),
+    _kill("observer", "dp_observer.observer_node", 4.0),
+    _kill("controller", "dp_control.controller_node", 14.0),
+    _kill("allocator", "dp_allocation.allocator_node", 24.0),
     Fault("SIGSTOP controller 2 s", 34.0, _signal("dp_control.controller_node", signal.SIGSTOP),
           _signal("dp_control.controller_node", signal.SIGCONT), 2.0, ("watchdog: no valid",),
           "zero thrust (watchdog); stale inputs rejected after SIGCONT"),
@@ -515,9 +521,8 @@ def _rows(
         row, detected, back, lost = _row(fault, lab, until)
         rows.append(row)
         assert detected is not None and detected < 3.0, (fault.name, lab.logs[-20:])
-        victim = fault.name.removeprefix("kill -9 ")
-        if respawns is not None and victim in respawns:
-            took = respawns[victim]
+        if respawns is not None and fault.respawned is not None:
+            took = respawns[fault.respawned]
             due = max(took, 2 * LIVELINESS_LEASE_S) + 1.0
             assert back is not None and back < due, (fault.name, row, f"respawn {took:.2f} s")
         else:
