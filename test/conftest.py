@@ -26,8 +26,14 @@ os.environ.setdefault(
     ),
 )
 # A distinct domain per run (parallel CI runs and a developer's own graph never cross-talk).
-# Fast DDS's port mapping keeps domains below 233.
+# Fast DDS's port mapping keeps domains below 233. pytest-xdist's workers (gw0, gw1, ...) inherit
+# the run's domain and each takes the next one up, so two workers' graphs never meet either.
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(20, 230)))
+WORKER = os.environ.get("PYTEST_XDIST_WORKER")
+if WORKER is not None:
+    os.environ["ROS_DOMAIN_ID"] = str(
+        (int(os.environ["ROS_DOMAIN_ID"]) + 1 + int(WORKER[2:])) % 233
+    )
 DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])
 # Every process this run starts inherits this mark; the clean-up below stops only those, never
 # a developer's own dp_hil nodes that happen to be on the same domain.
@@ -65,6 +71,22 @@ def no_node_survives():
     for pid in mine:
         os.kill(pid, 9)
     assert not mine, f"node processes survived the tests: {mine}"
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """In an xdist worker: hand the fault table this worker filled to the controller, which
+    prints it (the tables live in the process that ran the fault tests)."""
+    output = getattr(session.config, "workeroutput", None)
+    if output is not None:
+        output["fault_table"] = fault_table.state()
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node: Any, error: Any) -> None:
+    """In the xdist controller: take in the fault table of a worker that is done."""
+    state = getattr(node, "workeroutput", {}).get("fault_table")
+    if state is not None:
+        fault_table.merge(state)
 
 
 def pytest_terminal_summary(terminalreporter: Any) -> None:

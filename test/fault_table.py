@@ -2,6 +2,7 @@
 the test run prints it at its end (test/conftest.py) and writes it to runs/fault_table.md."""
 
 from pathlib import Path
+from typing import Any
 
 HEADER = (
     "| fault | detection | reaction | control back after | lost | off station |",
@@ -11,6 +12,19 @@ HEADER = (
 SECTIONS: dict[str, list[str]] = {"faults": [], "time": [], "ends": []}
 NOTES: list[str] = []  # lines under the table
 CONFIG_TABLE: list[str] = []  # "| file | result | message |" rows of the configuration errors
+
+
+def state() -> dict[str, Any]:
+    """Everything filled so far, as plain data (an xdist worker sends it to the controller)."""
+    return {"sections": SECTIONS, "notes": NOTES, "config": CONFIG_TABLE}
+
+
+def merge(other: dict[str, Any]) -> None:
+    """Add what another process filled (state() of an xdist worker)."""
+    for name, section in other["sections"].items():
+        SECTIONS[name].extend(section)
+    NOTES.extend(other["notes"])
+    CONFIG_TABLE.extend(other["config"])
 
 
 def rows() -> list[str]:
