@@ -589,7 +589,7 @@ class GraphRun:
                     raise RunError(f"{self.ns}/{name} refused to deactivate at the end of the run")
             self.wait(
                 "final reports",
-                lambda: all(self.mon.report(n).received > c for n, c in received.items()),
+                lambda: all(self._reported_inactive(n, c) for n, c in received.items()),
                 time.monotonic() + 2.0,
                 lambda: "a node did not report after its deactivation",
             )
@@ -604,6 +604,17 @@ class GraphRun:
         for name, proc in procs.items():  # what a node said before it failed, for the error
             if self.codes.get(name):
                 self.tails[name] = proc.tail()
+
+    def _reported_inactive(self, name: str, before: int) -> bool:
+        """Is the report a node sent on its deactivation in (`before`: its reports counted when
+        the launcher asked for it)? That report says "deactivating" (sent from within the
+        transition), a later one "inactive". The plant deactivated itself after its last step,
+        maybe before the count: its report says finished too (waiting for one more report
+        would wait for its next periodic one, up to a second)."""
+        report = self.mon.report(name)
+        if report.values.get("lifecycle") not in ("deactivating", "inactive"):
+            return False
+        return report.received > before or report.values.get("finished") == "True"
 
     def stop_everything(self) -> None:
         """Whatever happened: no process left, the launcher's node gone from the graph."""
