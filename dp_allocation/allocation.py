@@ -16,6 +16,7 @@ For a non-square B (more thrusters than DOF) the unsaturated solution is the min
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -109,6 +110,8 @@ def allocate(cfg: AllocationConfig, tau: ArrayLike) -> Allocation:
 
     One demand (3,) or a batch (N, 3); for a batch u is (N, n) and `saturated` per member."""
     t = np.asarray(tau, dtype=float)
+    if t.shape == (3,) and cfg.method != "qp":
+        return _allocate_one(cfg, t)
     if t.shape[-1:] != (3,) or t.ndim > 2 or not np.all(np.isfinite(t)):
         raise ValueError(f"tau must be 3 finite numbers, got {np.asarray(tau).tolist()}")
     u0 = mv(cfg.B_pinv, t)
@@ -126,6 +129,36 @@ def allocate(cfg: AllocationConfig, tau: ArrayLike) -> Allocation:
             rows[i] = box_least_squares(cfg.B, np.atleast_2d(t)[i], limits, weights)
     saturated = peak[..., 0] > 1.0
     return Allocation(u, u0, mv(cfg.B, u), bool(saturated) if t.ndim == 1 else saturated)
+
+
+Rows = tuple[tuple[float, ...], ...]
+
+
+@functools.lru_cache(maxsize=64)
+def _rows(cfg: AllocationConfig) -> tuple[Rows, Rows, tuple[float, ...]]:
+    """B^-1 and B of one thruster set as rows of floats, and its limits."""
+    return (
+        tuple(map(tuple, cfg.B_pinv.tolist())),
+        tuple(map(tuple, cfg.B.tolist())),
+        tuple(cfg.limits.tolist()),
+    )
+
+
+def _allocate_one(cfg: AllocationConfig, t: FloatArray) -> Allocation:
+    """allocate() of one demand by 'clip' or 'scale' in float arithmetic: the same operations
+    without a numpy call per 3-vector (the in-process loop's allocation was mostly those)."""
+    pinv, b, limits = _rows(cfg)
+    t0, t1, t2 = t.tolist()
+    if not (math.isfinite(t0) and math.isfinite(t1) and math.isfinite(t2)):
+        raise ValueError(f"tau must be 3 finite numbers, got {[t0, t1, t2]}")
+    u0 = [row[0] * t0 + row[1] * t1 + row[2] * t2 for row in pinv]
+    peak = max(abs(x) / limit for x, limit in zip(u0, limits, strict=True))
+    if cfg.method == "clip":
+        u = [min(max(x, -limit), limit) for x, limit in zip(u0, limits, strict=True)]
+    else:
+        u = [x / max(peak, 1.0) for x in u0]
+    tau = [sum(bi * ui for bi, ui in zip(row, u, strict=True)) for row in b]
+    return Allocation(np.array(u), np.array(u0), np.array(tau), peak > 1.0)
 
 
 def box_least_squares(

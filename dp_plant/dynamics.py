@@ -78,41 +78,45 @@ def _rk4_one(
     current: FloatArray | None,
 ) -> tuple[FloatArray, FloatArray]:
     """rk4_step for one vessel in float arithmetic: the same stages as the batch path, without
-    a numpy call per 3-vector operation (the in-process loop spent most of its step there)."""
-    x, y, p = (float(v) for v in np.asarray(eta, dtype=float))
-    u, v, r = (float(q) for q in np.asarray(nu, dtype=float))
-    f0, f1, f2 = (float(a) + float(b) for a, b in zip(np.asarray(tau), np.asarray(d), strict=True))
+    a numpy call per 3-vector operation (the in-process loop spent most of its step there).
+    Each stage's rates are added into the sum k1 + 2 k2 + 2 k3 + k4 as they come (the batch
+    path's order) and give the next stage's point."""
+    x, y, p = np.asarray(eta, dtype=float).tolist()
+    u, v, r = np.asarray(nu, dtype=float).tolist()
+    f0, f1, f2 = (
+        a + b
+        for a, b in zip(np.asarray(tau, float).tolist(), np.asarray(d, float).tolist(), strict=True)
+    )
     (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = model.M_inv.tolist()
     (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = model.D.tolist()
     cx, cy = (0.0, 0.0) if current is None else (float(current[0]), float(current[1]))
-
-    def rates(p: float, u: float, v: float, r: float) -> tuple[float, ...]:
-        c, s = math.cos(p), math.sin(p)
-        ur, vr = u - (c * cx + s * cy), v - (c * cy - s * cx)  # nu_r = nu - R^T v_c
-        g0 = f0 - (d00 * ur + d01 * vr + d02 * r)
-        g1 = f1 - (d10 * ur + d11 * vr + d12 * r)
-        g2 = f2 - (d20 * ur + d21 * vr + d22 * r)
-        return (
-            c * u - s * v,
-            s * u + c * v,
-            r,
-            m00 * g0 + m01 * g1 + m02 * g2,
-            m10 * g0 + m11 * g1 + m12 * g2,
-            m20 * g0 + m21 * g1 + m22 * g2,
-        )
-
     h = dt / substeps
+    # (weight of the stage in the sum, step from the start to the next stage's point)
+    stages = ((1.0, 0.5 * h), (2.0, 0.5 * h), (2.0, h), (1.0, 0.0))
     for _ in range(substeps):
-        k1 = rates(p, u, v, r)
-        a = 0.5 * h
-        k2 = rates(p + a * k1[2], u + a * k1[3], v + a * k1[4], r + a * k1[5])
-        k3 = rates(p + a * k2[2], u + a * k2[3], v + a * k2[4], r + a * k2[5])
-        k4 = rates(p + h * k3[2], u + h * k3[3], v + h * k3[4], r + h * k3[5])
+        ps, us, vs, rs = p, u, v, r  # the stage's point (heading and velocities)
+        sx = sy = sp = su = sv = sr = 0.0
+        for weight, ahead in stages:
+            c, s = math.cos(ps), math.sin(ps)
+            ur, vr = us - (c * cx + s * cy), vs - (c * cy - s * cx)  # nu_r = nu - R^T v_c
+            g0 = f0 - (d00 * ur + d01 * vr + d02 * rs)
+            g1 = f1 - (d10 * ur + d11 * vr + d12 * rs)
+            g2 = f2 - (d20 * ur + d21 * vr + d22 * rs)
+            du = m00 * g0 + m01 * g1 + m02 * g2  # M^-1 (tau - D nu_r + d)
+            dv = m10 * g0 + m11 * g1 + m12 * g2
+            dr = m20 * g0 + m21 * g1 + m22 * g2
+            sx += weight * (c * us - s * vs)  # R(psi) nu
+            sy += weight * (s * us + c * vs)
+            sp += weight * rs
+            su += weight * du
+            sv += weight * dv
+            sr += weight * dr
+            ps, us, vs, rs = p + ahead * rs, u + ahead * du, v + ahead * dv, r + ahead * dr
         w = h / 6.0
-        x += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        y += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        p += w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-        u += w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-        v += w * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
-        r += w * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+        x += w * sx
+        y += w * sy
+        p += w * sp
+        u += w * su
+        v += w * sv
+        r += w * sr
     return np.array([x, y, p]), np.array([u, v, r])

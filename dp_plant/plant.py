@@ -150,7 +150,8 @@ def plant_step(
             f"thruster command: expected {cfg.limits.size} forces {cfg.thruster_names}, "
             f"got shape {u.shape}"
         )
-    if not np.all(np.isfinite(u)):
+    finite = all(map(math.isfinite, u.tolist())) if u.ndim == 1 else np.all(np.isfinite(u))
+    if not finite:
         raise ValueError(f"thruster command must be finite, got {u.tolist()}")
     sea, env = cfg.environment.step(state.environment, t, dt, state.eta, state.nu)
     actuators = state.actuators

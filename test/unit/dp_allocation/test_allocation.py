@@ -34,6 +34,21 @@ def test_saturated_allocation_never_exceeds_limits(method: str, tau: np.ndarray)
     assert a.saturated == bool(np.any(np.abs(a.u_unconstrained) > cfg.limits))
 
 
+@pytest.mark.parametrize("method", ["clip", "scale"])
+def test_one_demand_is_its_row_of_a_batch(method: str) -> None:
+    """One demand takes a float path (allocation._allocate_one), a batch numpy's: same result."""
+    cfg = AllocationConfig(LIMITED, method)
+    batch = allocate(cfg, RNG_TAUS)
+    assert batch.saturated.any() and not batch.saturated.all()
+    for i, tau in enumerate(RNG_TAUS):
+        one = allocate(cfg, tau)
+        for name in ("u", "u_unconstrained", "tau_achieved"):
+            np.testing.assert_allclose(
+                getattr(one, name), getattr(batch, name)[i], rtol=0, atol=1e-13
+            )
+        assert one.saturated is bool(batch.saturated[i])
+
+
 @pytest.mark.parametrize("tau", RNG_TAUS)
 def test_scaling_keeps_the_direction_of_the_demand(tau: np.ndarray) -> None:
     a = allocate(AllocationConfig(LIMITED, "scale"), tau)
