@@ -410,6 +410,7 @@ class GraphRun:
     def spin(self) -> None:
         """One turn of the launcher's loop: its node, the recorder, the vessel, the exits."""
         self.spinner.spin_once(timeout_sec=0.02)
+        self.mon.take()
         if self.stop.requested:
             raise RunError("interrupted")
         if self.options.record:
@@ -622,8 +623,9 @@ class GraphRun:
             self.codes.update(stop_nodes(list(self.procs.values())))
             self.procs = {}
         if self.monitor is not None:
+            self.monitor.take()  # what came after the last turn of the loop
             self.spinner.shutdown()
-            self.monitor.destroy_node()  # type: ignore[no-untyped-call]
+            self.monitor.destroy_node()
         rclpy.try_shutdown(context=self.context)
         if self.sides is not None:  # before the namespaces go: what crossed the link
             self.split_info = {

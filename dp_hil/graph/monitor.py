@@ -47,9 +47,15 @@ class RunMonitor(Node):
         self.live = live
         self.chain = [t for t in existing(params) if t.chain] if live else []
         self.raw: dict[str, list[bytes]] = {t.name: [] for t in self.chain}
+        # The chain's readers sit on a node no executor spins: take() empties their queues at
+        # once each turn of the launcher's loop, where an executor would wake and dispatch
+        # once per message (16 per sample: lockstep without a recorder ran slower than with).
+        self._intake = Node(
+            f"{LAUNCHER}_intake", namespace=namespace, context=context, use_global_arguments=False
+        )
         self._subs = [
-            self.create_subscription(
-                message_class(t.type), t.name, self.raw[t.name].append, CHAIN_READER_QOS, raw=True
+            self._intake.create_subscription(
+                message_class(t.type), t.name, _never_called, CHAIN_READER_QOS, raw=True
             )
             for t in self.chain
         ]
@@ -61,6 +67,21 @@ class RunMonitor(Node):
         self._setpoint = scn.eta_d
         self._events_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.events: list[dict[str, Any]] = []
+
+    def take(self) -> int:
+        """Move what the chain's reader queues hold into raw; returns how many messages."""
+        taken = 0
+        for t, sub in zip(self.chain, self._subs, strict=True):
+            into = self.raw[t.name]
+            with sub.handle:
+                while (message := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    into.append(message[0])
+                    taken += 1
+        return taken
+
+    def destroy_node(self) -> None:
+        self._intake.destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]
 
     @property
     def plant(self) -> PlantReport:
@@ -121,3 +142,7 @@ class RunMonitor(Node):
             return eta_from_pose(deserialize_message(samples[-1], PoseStamped))
         pose = self.plant.pose
         return None if pose is None else np.array(pose, dtype=float)
+
+
+def _never_called(msg: Any) -> None:
+    """The intake node is not spun: its subscriptions are read by RunMonitor.take."""
