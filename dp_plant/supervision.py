@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,6 +86,33 @@ def lateness_bounds_ms(period_s: float) -> tuple[float, float]:
     return min(0.2 * period_ms, 5.0), min(period_ms, 50.0)
 
 
+class Window:
+    """The last `size` numbers, in a preallocated array: its percentiles are taken without
+    first copying a deque into an array (that copy of 10,000 was 0.6 ms, twice a second, in
+    the plant's report: a 200 Hz loop missed its deadline every second)."""
+
+    def __init__(self, size: int = STATS_WINDOW) -> None:
+        self._values = np.empty(size)
+        self._next = 0
+        self._filled = 0
+
+    def append(self, value: float) -> None:
+        self._values[self._next] = value
+        self._next = (self._next + 1) % self._values.size
+        self._filled = min(self._filled + 1, self._values.size)
+
+    def extend(self, values: Iterable[float]) -> None:
+        for value in values:
+            self.append(value)
+
+    def __len__(self) -> int:
+        return self._filled
+
+    def values(self) -> FloatArray:
+        """The numbers held, in no particular order (a view: read, do not keep)."""
+        return self._values[: self._filled]
+
+
 @dataclass
 class LatencyStats:
     """State k out -> command k in [ms] over the last STATS_WINDOW samples (max: whole run), the
@@ -92,8 +120,8 @@ class LatencyStats:
     (`lateness_bounds_ms`; the two are disjoint: a too late one is not also counted late)."""
 
     period_s: float = math.inf
-    latencies: deque[float] = field(default_factory=lambda: deque(maxlen=STATS_WINDOW))
-    lateness: deque[float] = field(default_factory=lambda: deque(maxlen=STATS_WINDOW))
+    latencies: Window = field(default_factory=Window)
+    lateness: Window = field(default_factory=Window)
     count: int = 0
     max_ms: float = 0.0
     late: int = 0
@@ -116,14 +144,10 @@ class LatencyStats:
     def figures(self) -> dict[str, float]:
         if not self.latencies:
             return {}
-        lat = np.asarray(self.latencies)
-        out = {
-            "latency_p50_ms": float(np.percentile(lat, 50)),
-            "latency_p99_ms": float(np.percentile(lat, 99)),
-            "latency_max_ms": self.max_ms,
-        }
+        p50, p99 = np.percentile(self.latencies.values(), [50, 99]).tolist()
+        out = {"latency_p50_ms": p50, "latency_p99_ms": p99, "latency_max_ms": self.max_ms}
         if self.lateness:
-            late = np.asarray(self.lateness)
+            late = self.lateness.values()
             out["tick_late_p99_ms"] = float(np.percentile(late, 99))
             out["tick_late_max_ms"] = float(late.max())
         return out

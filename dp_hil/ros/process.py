@@ -32,6 +32,9 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+# np.percentile (in the nodes' reports) imports numpy.ma on its first call: 19 ms, a missed
+# deadline in a running 200 Hz loop; imported here, it is paid at the process's start
+import numpy.ma  # noqa: F401
 import rclpy
 import yaml
 from rclpy.exceptions import ParameterException

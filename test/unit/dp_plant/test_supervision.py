@@ -12,6 +12,7 @@ from dp_plant.supervision import (
     LatencyStats,
     Schedule,
     SentSamples,
+    Window,
     drift_ns,
     lateness_bounds_ms,
 )
@@ -63,6 +64,18 @@ def test_latency_figures_are_percentiles_of_the_window_and_the_max_of_the_run() 
     figures = stats.figures()
     assert figures["latency_p50_ms"] == 3.0 and figures["latency_max_ms"] == 100.0
     assert stats.count == 5 and figures["tick_late_max_ms"] == 0.2
+
+
+def test_the_window_keeps_the_last_numbers_and_its_percentiles_are_theirs() -> None:
+    window = Window(size=4)
+    assert len(window) == 0 and window.values().size == 0
+    window.extend([9.0, 8.0, 1.0, 2.0, 3.0, 4.0])  # 9 and 8 fall out
+    assert len(window) == 4 and sorted(window.values().tolist()) == [1.0, 2.0, 3.0, 4.0]
+    stats = LatencyStats(latencies=Window(size=3))
+    for ms in (50.0, 1.0, 2.0, 3.0):
+        stats.add(ms)
+    figures = stats.figures()
+    assert figures["latency_p50_ms"] == 2.0 and figures["latency_max_ms"] == 50.0  # run's max
 
 
 @pytest.mark.parametrize(
