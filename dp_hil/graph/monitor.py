@@ -47,18 +47,25 @@ class RunMonitor(Node):
         self.live = live
         self.chain = [t for t in existing(params) if t.chain] if live else []
         self.raw: dict[str, list[bytes]] = {t.name: [] for t in self.chain}
-        # The chain's readers sit on a node no executor spins: take() empties their queues at
-        # once each turn of the launcher's loop, where an executor would wake and dispatch
-        # once per message (16 per sample: lockstep without a recorder ran slower than with).
-        self._intake = Node(
-            f"{LAUNCHER}_intake", namespace=namespace, context=context, use_global_arguments=False
-        )
-        self._subs = [
-            self._intake.create_subscription(
-                message_class(t.type), t.name, _never_called, CHAIN_READER_QOS, raw=True
+        # The chain's readers sit on a node no executor spins (made only when live): take()
+        # empties their queues at once each turn of the launcher's loop, where an executor
+        # would wake and dispatch once per message (16 per sample: lockstep without a recorder
+        # ran slower than with).
+        self._intake: Node | None = None
+        self._subs: list[Any] = []
+        if self.chain:
+            self._intake = Node(
+                f"{LAUNCHER}_intake",
+                namespace=namespace,
+                context=context,
+                use_global_arguments=False,
             )
-            for t in self.chain
-        ]
+            self._subs = [
+                self._intake.create_subscription(
+                    message_class(t.type), t.name, _never_called, CHAIN_READER_QOS, raw=True
+                )
+                for t in self.chain
+            ]
         self.reports: dict[str, NodeReport] = {}
         self.create_subscription(
             DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS
@@ -80,7 +87,8 @@ class RunMonitor(Node):
         return taken
 
     def destroy_node(self) -> None:
-        self._intake.destroy_node()
+        if self._intake is not None:
+            self._intake.destroy_node()
         super().destroy_node()  # type: ignore[no-untyped-call]
 
     @property
