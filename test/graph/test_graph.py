@@ -500,7 +500,10 @@ def test_a_killed_controller_is_respawned_and_control_resumes_or_the_run_aborts(
     from dp_hil.bag.bagfile import read_bag
 
     ns = f"/kill_{policy}"
-    scn = load_scenario(PAPER).with_timing(duration_s=12.0, rate_hz=20.0)
+    # respawn: room for a slow one (mostly 1.5-3.5 s; once 9.85 s in a fresh clone's make test,
+    # the new process up at once but its lifecycle services unanswered) and control after it
+    duration_s = 22.0 if policy == "respawn" else 12.0
+    scn = load_scenario(PAPER).with_timing(duration_s=duration_s, rate_hz=20.0)
     pattern = f"__ns:={ns} -r __node:=controller"
     done = threading.Event()  # the run is over: the killer stops waiting
 
@@ -538,6 +541,9 @@ def test_a_killed_controller_is_respawned_and_control_resumes_or_the_run_aborts(
     assert len(result.trajectory.t) == scn.steps + 1
     # control resumed: the error shrinks after the respawn (7.07 m at the start)
     back = next(e["sample"] for e in events if "respawned" in e["message"])
+    assert back < scn.steps - 5 * 20, (
+        f"respawned at sample {back} of {scn.steps}: too late to judge"
+    )
     error = np.hypot(*(result.trajectory.eta[:, :2] - scn.eta_d[:2]).T)
     assert error[-1] < 0.8 * error[back], (error[back], error[-1])
     in_bag = [
