@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_common.arrays import FloatArray
+from dp_common.arrays import FloatArray, Rows, float_rows, rows_times
 from dp_common.frames import mv
 from dp_common.thrusters import CS2_THRUSTERS, Thruster, saturate, thrust_limits, thrust_matrix
 from dp_common.validation import one_of
@@ -131,17 +131,10 @@ def allocate(cfg: AllocationConfig, tau: ArrayLike) -> Allocation:
     return Allocation(u, u0, mv(cfg.B, u), bool(saturated) if t.ndim == 1 else saturated)
 
 
-Rows = tuple[tuple[float, ...], ...]
-
-
 @functools.lru_cache(maxsize=64)
 def _rows(cfg: AllocationConfig) -> tuple[Rows, Rows, tuple[float, ...]]:
     """B^-1 and B of one thruster set as rows of floats, and its limits."""
-    return (
-        tuple(map(tuple, cfg.B_pinv.tolist())),
-        tuple(map(tuple, cfg.B.tolist())),
-        tuple(cfg.limits.tolist()),
-    )
+    return float_rows(cfg.B_pinv), float_rows(cfg.B), tuple(cfg.limits.tolist())
 
 
 def _allocate_one(cfg: AllocationConfig, t: FloatArray) -> Allocation:
@@ -151,7 +144,7 @@ def _allocate_one(cfg: AllocationConfig, t: FloatArray) -> Allocation:
     t0, t1, t2 = t.tolist()
     if not (math.isfinite(t0) and math.isfinite(t1) and math.isfinite(t2)):
         raise ValueError(f"tau must be 3 finite numbers, got {[t0, t1, t2]}")
-    u0 = [row[0] * t0 + row[1] * t1 + row[2] * t2 for row in pinv]
+    u0 = rows_times(pinv, t0, t1, t2)
     peak = max(abs(x) / limit for x, limit in zip(u0, limits, strict=True))
     if cfg.method == "clip":
         u = [min(max(x, -limit), limit) for x, limit in zip(u0, limits, strict=True)]

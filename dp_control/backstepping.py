@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dp_common.arrays import FloatArray
+from dp_common.arrays import FloatArray, Rows, float_rows, rows_times
 from dp_common.frames import heading, mv, pose_error, rotate, rotate_t, skew_t
 from dp_common.similarity import damping_bound, rate_bound, said
 from dp_common.validation import (
@@ -139,12 +139,9 @@ def _law(cfg: BacksteppingConfig, inputs: tuple[ArrayLike, ...]) -> tuple[FloatA
 
 
 @functools.lru_cache(maxsize=64)
-def _rows(cfg: BacksteppingConfig) -> tuple[tuple[tuple[float, ...], ...], ...]:
+def _rows(cfg: BacksteppingConfig) -> tuple[Rows, ...]:
     """K1, K2, M, D of one vessel as rows of floats."""
-    return tuple(
-        tuple(map(tuple, np.asarray(m, float).tolist()))
-        for m in (cfg.K1, cfg.K2, cfg.model.M, cfg.model.D)
-    )
+    return tuple(float_rows(m) for m in (cfg.K1, cfg.K2, cfg.model.M, cfg.model.D))
 
 
 def _law_one(
@@ -156,23 +153,19 @@ def _law_one(
         np.asarray(w, float).tolist() for w in inputs
     )
     K1, K2, M, D = _rows(cfg)
-
-    def times(m: tuple[tuple[float, ...], ...], w0: float, w1: float, w2: float) -> list[float]:
-        return [row[0] * w0 + row[1] * w1 + row[2] * w2 for row in m]
-
     c, s = math.cos(p), math.sin(p)
     z0, z1, z2 = x - xd, y - yd, ((p - pd) + math.pi) % (2.0 * math.pi) - math.pi  # pose_error
-    k0, k1, k2 = times(K1, z0, z1, z2)
+    k0, k1, k2 = rows_times(K1, z0, z1, z2)
     g0, g1, g2 = a0 - k0, a1 - k1, a2 - k2  # eta_d_dot - K1 z1
     phi0, phi1, phi2 = c * g0 + s * g1, c * g1 - s * g0, g2  # R^T (...)
     w0, w1, w2 = (c * u - s * v) - a0, (s * u + c * v) - a1, r - a2  # z1_dot = R nu - eta_d_dot
-    q0, q1, q2 = times(K1, w0, w1, w2)
+    q0, q1, q2 = rows_times(K1, w0, w1, w2)
     f0, f1, f2 = j0 - q0, j1 - q1, j2 - q2
     dot0 = r * phi1 + (c * f0 + s * f1)  # r S^T R^T (...) + R^T (...)
     dot1 = r * -phi0 + (c * f1 - s * f0)
     dot2 = r * 0.0 + f2
     e0, e1, e2 = u - phi0, v - phi1, r - phi2  # z2 = nu - phi
-    kz, dn, mp = times(K2, e0, e1, e2), times(D, u, v, r), times(M, dot0, dot1, dot2)
+    kz, dn, mp = rows_times(K2, e0, e1, e2), rows_times(D, u, v, r), rows_times(M, dot0, dot1, dot2)
     d_hat = (h0, h1, h2)
     tau = [-kz[i] + dn[i] - d_hat[i] + mp[i] for i in range(3)]
     return np.array(tau), np.array([e0, e1, e2])

@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dp_common.arrays import FloatArray
+from dp_common.arrays import FloatArray, float_rows
 from dp_common.frames import heading, mv, rotate, rotate_t, wrap_angles
 from dp_common.validation import vector
 from dp_common.vessel import VesselModel
@@ -239,7 +239,7 @@ def _floats(cfg: EstimatorConfig) -> tuple[tuple[tuple[float, ...], ...], ...]:
     """One vessel's gains K11, K12, K2, K3, K4, K5 and the rows of D and M^-1 as floats."""
     gains = (cfg.K11, cfg.K12, cfg.K2, cfg.K3, cfg.K4, cfg.K5)
     as_rows = tuple(tuple(float(g) for g in np.broadcast_to(k, 3)) for k in gains)
-    D, M_inv = (tuple(map(tuple, m.tolist())) for m in (cfg.model.D, cfg.model.M_inv))
+    D, M_inv = float_rows(cfg.model.D), float_rows(cfg.model.M_inv)
     return as_rows, D, M_inv
 
 
